@@ -176,6 +176,14 @@ class Camera:
             v = self.fy * cam[..., 1] / z + self.cy
         return u, v, z
 
+    def sees(self, points: np.ndarray, margin: float = 0.0) -> bool:
+        """Whether every world point projects in front of the camera and inside the image,
+        at least ``margin`` pixels from its border."""
+        u, v, z = self.project(np.asarray(points, dtype=float).reshape(-1, 3))
+        lo = -0.5 + margin
+        return bool(np.all(z > 0) and np.all((u >= lo) & (u <= self.width - 0.5 - margin))
+                    and np.all((v >= lo) & (v <= self.height - 0.5 - margin)))
+
     def backproject(self, depth: np.ndarray) -> np.ndarray:
         """World points of a depth image, shape ``(height, width, 3)``."""
         depth = np.asarray(depth, dtype=float)
@@ -228,15 +236,23 @@ class Camera:
         return cls(resolution, resolution, f, f, c, c, look_at(position, target))
 
     def jittered(self, rng: np.random.Generator, translation: float = 0.03,
-                 rotation_deg: float = 3.0) -> Camera:
-        """A random pose around this one: position uniform in a cube of half-side
-        ``translation`` metres, then a rotation of up to ``rotation_deg`` about each camera axis.
+                 rotation_deg: float = 3.0, keep_in_view: np.ndarray | None = None,
+                 tries: int = 1000) -> Camera:
+        """A random pose around this one.
+
+        Position uniform in a cube of half-side ``translation`` metres, then a rotation of up to
+        ``rotation_deg`` about each camera axis. With ``keep_in_view`` (world points, e.g. the
+        shelf floor's corners), poses that lose any of them are drawn again.
         """
-        pose = self.camera_to_world.copy()
-        pose[:3, 3] += rng.uniform(-translation, translation, size=3)
-        angles = np.radians(rng.uniform(-rotation_deg, rotation_deg, size=3))
-        pose[:3, :3] = pose[:3, :3] @ _euler(*angles)
-        return Camera(self.width, self.height, self.fx, self.fy, self.cx, self.cy, pose)
+        for _ in range(tries):
+            pose = self.camera_to_world.copy()
+            pose[:3, 3] += rng.uniform(-translation, translation, size=3)
+            angles = np.radians(rng.uniform(-rotation_deg, rotation_deg, size=3))
+            pose[:3, :3] = pose[:3, :3] @ _euler(*angles)
+            cam = Camera(self.width, self.height, self.fx, self.fy, self.cx, self.cy, pose)
+            if keep_in_view is None or cam.sees(keep_in_view):
+                return cam
+        raise CameraError("no jittered pose keeps the given points in view")
 
 
 def _default_pose(w: float, d: float, h: float) -> tuple[np.ndarray, np.ndarray]:

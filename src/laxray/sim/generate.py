@@ -132,7 +132,8 @@ def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None =
         Width:height aspect ratio (e.g. ``"2:1"``) instead of ``target_size``; see
         :func:`target_size_from_aspect`.
     max_visible : float
-        Largest visible fraction of the target accepted (0: fully hidden).
+        Largest visible fraction of the target accepted (0: fully hidden). A scene without
+        occluders needs ``max_visible=1``.
     camera_jitter : bool
         Draw a random camera pose around the default (as the paper's 5 camera positions).
     blade : Blade, optional
@@ -158,12 +159,17 @@ def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None =
         raise ValueError(f"n_occluders must be between 0 and 30, got {n_occluders}")
     if not 0.0 <= max_visible <= 1.0:
         raise ValueError(f"max_visible must be in [0, 1], got {max_visible}")
+    if n_occluders == 0 and max_visible < 1.0:
+        raise ValueError("nothing can hide the target without occluders: "
+                         "use max_visible=1 for a scene with no occluders")
     shelf = shelf or Shelf()
     blade = blade or Blade()
     rng = np.random.default_rng(seed)
     cam = camera or Camera.default(shelf.width, shelf.depth, shelf.height)
     if camera_jitter:
-        cam = cam.jittered(rng)
+        hw = shelf.width / 2
+        floor = np.array([[-hw, 0, 0], [hw, 0, 0], [-hw, shelf.depth, 0], [hw, shelf.depth, 0]])
+        cam = cam.jittered(rng, keep_in_view=floor if cam.sees(floor) else None)
     if target_aspect is not None:
         target_size = target_size_from_aspect(target_aspect)
     tsx, tsy, th = (float(v) for v in target_size)

@@ -153,7 +153,8 @@ def _simulate(verts, nverts, radii, blade_hits, target, blade, dx, dy, distance,
                 if s < best:
                     best = s
                     event = j
-        best = max(best, 0.0)
+        if best < EPS:  # contact within tolerance: no travel
+            best = 0.0
         for k in range(n):
             if moving[k]:
                 travel[k] += best

@@ -1,0 +1,174 @@
+"""First-order pushes: exact contact, chains, walls, the target, the blade; invariants."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import box, cyl, make_scene, prism
+from hypothesis import given
+from hypothesis import strategies as st
+
+from laxray import Blade, generate_scene, push
+from laxray.sim.physics import blade_blocker, default_start, overlaps
+
+
+def test_single_box_to_wall():
+    s = make_scene([box(1, 0.0, 0.3), box(2, 0.0, 0.5, h=0.07)], target_id=2)
+    new, r = push(s, 1, "right", 1.0)
+    assert r.stopped_by == "wall" and r.detail == "right wall"
+    assert new.body(1).center[0] == pytest.approx(0.3 - 0.025)
+    assert r.distance == pytest.approx(0.3 - 0.025)
+    assert r.moved == (1,)
+    assert new.body(2).center == s.body(2).center
+
+
+def test_partial_push_is_exact():
+    s = make_scene([box(1, 0.0, 0.3), box(2, 0.0, 0.5, h=0.07)], target_id=2)
+    new, r = push(s, 1, "left", 0.123)
+    assert r.stopped_by == "completed"
+    assert new.body(1).center == pytest.approx((-0.123, 0.3))
+
+
+def test_chain_carries_bodies_along():
+    s = make_scene([box(1, -0.2, 0.3), cyl(2, 0.0, 0.31, r=0.03), box(3, 0.15, 0.28),
+                    box(4, 0.0, 0.5, h=0.07)], target_id=4)
+    new, r = push(s, 1, "right", 1.0)
+    assert set(r.moved) == {1, 2, 3}
+    assert r.stopped_by == "wall"
+    # the last box ends against the right wall, the others in contact with each other
+    assert new.body(3).shape.bounds[2] == pytest.approx(0.3, abs=1e-7)
+    assert new.body(2).shape.gap(new.body(3).shape) == pytest.approx(0.0, abs=1e-6)
+    assert new.body(1).shape.gap(new.body(2).shape) == pytest.approx(0.0, abs=1e-6)
+    assert overlaps(new) == []
+
+
+def test_target_stops_the_push_like_a_wall():
+    s = make_scene([box(1, -0.2, 0.3), box(2, 0.0, 0.3, h=0.07)], target_id=2)
+    new, r = push(s, 1, "right", 0.5)
+    assert r.stopped_by == "target"
+    assert new.body(2).center == s.body(2).center
+    assert new.body(1).shape.gap(new.body(2).shape) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_bodies_side_by_side_do_not_drag_each_other():
+    # body 2 sits just beyond body 1's depth range: a lateral push slides past it
+    s = make_scene([box(1, -0.2, 0.3), box(2, 0.0, 0.3501 + 0.025), box(3, 0.0, 0.1, h=0.07)],
+                   target_id=3)
+    new, r = push(s, 1, "right", 0.4)
+    assert r.moved == (1,)
+
+
+def test_blade_path_blocked_refuses_push():
+    # a body right in front of the pushed one's left side blocks the blade's way in
+    s = make_scene([box(1, 0.0, 0.4), box(2, -0.03, 0.2, sx=0.06, sy=0.06),
+                    box(3, 0.2, 0.5, h=0.07)], target_id=3)
+    assert blade_blocker(s, default_start(s, 1, np.array([1.0, 0.0]))) is not None
+    new, r = push(s, 1, "right", 0.1)
+    assert r.refused and "body 2" in r.detail
+    assert new is s
+
+
+def test_blade_carries_bodies_in_front():
+    # the blade is a plate from the front to the tip: it sweeps what stands in front of the body
+    s = make_scene([box(1, 0.0, 0.4), box(2, 0.05, 0.2, sx=0.04, sy=0.04),
+                    box(3, -0.2, 0.5, h=0.07)], target_id=3)
+    new, r = push(s, 1, "right", 0.1)
+    assert set(r.moved) == {1, 2}
+
+
+def test_prism_and_2d_push():
+    tri = [(-0.05, 0.25), (0.05, 0.25), (0.0, 0.33)]
+    s = make_scene([prism(1, tri), box(2, 0.2, 0.5, h=0.07)], target_id=2)
+    new, r = push(s, 1, (0.0, 1.0), 0.1)  # push deeper into the shelf
+    assert r.stopped_by == "completed"
+    np.testing.assert_allclose(np.array(new.body(1).footprint) - np.array(tri), [[0, 0.1]] * 3,
+                               atol=1e-9)
+    # pulling toward the front would need the blade to pass through the body
+    _, r2 = push(s, 1, (0.0, -1.0), 0.1)
+    assert r2.refused
+
+
+def test_low_blade_passes_under_nothing_but_high_bodies():
+    # a body lower than the blade's lower edge does not interact with the blade
+    s = make_scene([box(1, 0.0, 0.4), box(2, -0.03, 0.2, sx=0.06, sy=0.06, h=0.005),
+                    box(3, 0.2, 0.5, h=0.07)], target_id=3)
+    _, r = push(s, 1, "right", 0.1, blade=Blade(z=0.01))
+    assert not r.refused
+
+
+def test_bad_push_arguments():
+    s = make_scene([box(1, 0.0, 0.4), box(2, 0.2, 0.5, h=0.07)], target_id=2)
+    with pytest.raises(ValueError, match="target"):
+        push(s, 2, "left", 0.1)
+    with pytest.raises(ValueError, match="no body"):
+        push(s, 9, "left", 0.1)
+    with pytest.raises(ValueError, match="non-negative"):
+        push(s, 1, "left", -0.1)
+    with pytest.raises(ValueError, match="direction"):
+        push(s, 1, "up", 0.1)
+    with pytest.raises(ValueError, match="non-zero"):
+        push(s, 1, (0.0, 0.0), 0.1)
+
+
+# ---------------------------------------------------------------------------------------------
+# properties over generated scenes and random push sequences
+
+push_st = st.tuples(st.integers(1, 8), st.sampled_from(["left", "right"]),
+                    st.floats(0.0, 0.4))
+
+
+def check_invariants(before, after, result):
+    assert overlaps(after, tol=1e-6) == []
+    after.validate()  # inside the shelf, no overlaps
+    assert after.target.to_dict() == before.target.to_dict()
+    if result.refused or result.distance == 0:
+        assert [b.to_dict() for b in after.bodies] == [b.to_dict() for b in before.bodies]
+    assert result.distance <= result.requested + 1e-12
+    for b0, b1 in zip(before.bodies, after.bodies, strict=True):
+        moved = b0.to_dict() != b1.to_dict()
+        assert moved == (b0.id in result.moved)
+        if b0.id in result.moved:
+            d0, d1 = np.array(b0.position), np.array(b1.position)
+            # each body moves along the push direction, never further than the blade
+            step = d1 - d0
+            assert np.linalg.norm(step) <= result.distance + 1e-9
+            assert abs(step[0] * result.direction[1] - step[1] * result.direction[0]) < 1e-9
+
+
+@given(st.integers(0, 10_000), st.sampled_from([2, 4, 6, 8]), st.lists(push_st, max_size=6))
+def test_push_sequences_keep_invariants(seed, n, pushes):
+    scene = generate_scene(n, seed)
+    for body, direction, dist in pushes:
+        if body > n:
+            continue
+        new, r = push(scene, body, direction, dist)
+        check_invariants(scene, new, r)
+        scene = new
+
+
+@given(st.integers(0, 10_000), st.integers(1, 6), st.floats(0, 2 * math.pi),
+       st.floats(0.0, 0.3))
+def test_2d_pushes_keep_invariants(seed, body, angle, dist):
+    scene = generate_scene(6, seed)
+    d = (math.cos(angle), math.sin(angle))
+    new, r = push(scene, body, d, dist)
+    check_invariants(scene, new, r)
+
+
+@given(st.integers(0, 10_000), st.integers(1, 4), st.sampled_from(["left", "right"]))
+def test_zero_push_changes_nothing(seed, body, direction):
+    scene = generate_scene(4, seed)
+    new, r = push(scene, body, direction, 0.0)
+    assert new is scene and r.distance == 0 and r.moved == ()
+
+
+@given(st.integers(0, 10_000), st.integers(1, 4), st.sampled_from(["left", "right"]),
+       st.floats(0.01, 0.3))
+def test_push_is_deterministic(seed, body, direction, dist):
+    scene = generate_scene(4, seed)
+    a, ra = push(scene, body, direction, dist)
+    b, rb = push(scene, body, direction, dist)
+    assert [x.to_dict() for x in a.bodies] == [x.to_dict() for x in b.bodies]
+    assert ra == rb
