@@ -224,7 +224,7 @@ def blade_blocker(scene: Scene, start: tuple[float, float], blade: Blade = Blade
     return None
 
 
-def push(scene: Scene, body_id: int, direction: str | tuple[float, float] | np.ndarray,
+def push(scene: Scene, body_id: int | None, direction: str | tuple[float, float] | np.ndarray,
          distance: float, blade: Blade = Blade(),
          start: tuple[float, float] | None = None) -> tuple[Scene, PushResult]:
     """Push one body sideways (or along any direction in the floor plane).
@@ -233,8 +233,9 @@ def push(scene: Scene, body_id: int, direction: str | tuple[float, float] | np.n
     ----------
     scene : Scene
         The scene before the push.
-    body_id : int
-        The body the blade is set against.
+    body_id : int or None
+        The body the blade is set against (only used to place the blade when ``start`` is not
+        given; None needs a ``start``).
     direction : {"left", "right"} or array_like
         ``"left"`` is -x, ``"right"`` is +x; a 2D vector pushes in that direction.
     distance : float
@@ -252,9 +253,12 @@ def push(scene: Scene, body_id: int, direction: str | tuple[float, float] | np.n
     result : PushResult
         Distance travelled, bodies moved, and why the push stopped.
     """
-    if not scene.has_body(body_id):
+    if body_id is None:
+        if start is None:
+            raise ValueError("a push needs a body to set the blade against or a start point")
+    elif not scene.has_body(body_id):
         raise ValueError(f"no body with id {body_id}")
-    if body_id == scene.target_id:
+    elif body_id == scene.target_id:
         raise ValueError(f"body {body_id} is the target, which is never pushed")
     if not (isinstance(distance, int | float) and math.isfinite(distance) and distance >= 0):
         raise ValueError(f"push distance must be a non-negative number, got {distance!r}")

@@ -1,0 +1,1 @@
+"""Perception: target occupancy from an observation, history fusion, segmentation."""

@@ -1,0 +1,47 @@
+"""Uniform: DAR with the predicted distribution replaced by a uniform one (Section IV-B).
+
+``P`` is uniform over the pixels of occluding bodies (column sums of their mask), min-fused over
+the episode like the learned one; it does not use the perception pipeline at all.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..observation import Observation
+from ..perception.belief import Belief, Perception, column_distribution, fuse_min
+from ..perception.occupancy import normalise
+from .actions import Action, body_views, candidates
+from .base import Policy, register
+from .dar import rank_by_area
+
+
+class Uniform(Policy):
+    """DAR over a uniform distribution on the occluders' pixels."""
+
+    name = "uniform"
+
+    def reset(self, perception: Perception | None = None) -> None:
+        """Forget the episode's history."""
+        super().reset(perception)
+        self._fused: np.ndarray | None = None
+
+    def uniform_P(self, obs: Observation) -> np.ndarray:  # noqa: N802
+        """This step's fused uniform ``P``."""
+        seg = obs.segmentation
+        occluders = (seg > 0) & ~obs.target_mask
+        p = normalise(occluders.astype(float))
+        fused = fuse_min(p, getattr(self, "_fused", None))
+        self._fused = fused
+        return column_distribution(fused)
+
+    def decide(self, obs: Observation, belief: Belief) -> Action | None:
+        """The push that uncovers the most of the uniform ``P``."""
+        views = body_views(obs)
+        ranked = rank_by_area(obs, self.uniform_P(obs), candidates(obs, views=views), views)
+        return ranked[0][1] if ranked else None
+
+
+@register("uniform")
+def _uniform() -> Policy:
+    return Uniform()
