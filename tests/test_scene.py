@@ -128,3 +128,34 @@ def test_save_is_atomic_on_failure(tmp_path, good, monkeypatch):
         save_scene(s.with_bodies(s.bodies[:-1] + s.bodies[-1:]), p)
     assert p.read_text() == before
     assert sorted(f.name for f in tmp_path.iterdir()) == ["s.json"]
+
+
+def test_target_without_color_is_green(good):
+    d = copy.deepcopy(good)
+    del d["bodies"][3]["color"]
+    assert Scene.from_dict(d).target.color == (40, 190, 60)
+
+
+def test_numbers_must_be_numbers(good):
+    for change, message in [(lambda d: d["shelf"].update(width=True), "shelf width"),
+                            (lambda d: d["camera"].update(fx="230"), "camera fx"),
+                            (lambda d: d["camera"].update(width=True), "camera width")]:
+        with pytest.raises(SceneError) as exc:
+            Scene.from_dict(edit(good, change))
+        assert message in str(exc.value)
+
+
+def test_negative_zero_does_not_change_the_camera(good):
+    d = copy.deepcopy(good)
+    d["camera"]["camera_to_world"] = [[abs(v) if v == 0 else v for v in row]
+                                      for row in d["camera"]["camera_to_world"]]
+    assert Scene.from_dict(d).camera == Scene.from_dict(good).camera
+
+
+def test_saved_files_follow_the_umask(good, tmp_path):
+    old = os.umask(0o022)
+    try:
+        p = save_scene(Scene.from_dict(good), tmp_path / "s.json")
+    finally:
+        os.umask(old)
+    assert p.stat().st_mode & 0o777 == 0o644

@@ -76,13 +76,17 @@ class Camera:
     camera_to_world: np.ndarray = field(repr=False)
 
     def __post_init__(self) -> None:
-        pose = np.array(self.camera_to_world, dtype=float)
+        pose = np.array(self.camera_to_world, dtype=float) + 0.0  # + 0.0 turns -0.0 into 0.0
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
             raise CameraError("camera_to_world must be a finite 4 x 4 matrix")
         rot = pose[:3, :3]
         if (not np.allclose(rot.T @ rot, np.eye(3), atol=1e-6) or np.linalg.det(rot) <= 0
                 or not np.allclose(pose[3], [0, 0, 0, 1], atol=1e-9)):
             raise CameraError("camera_to_world must be a rigid transform (rotation + translation)")
+        for name in ("width", "height", "fx", "fy", "cx", "cy"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
+                raise CameraError(f"camera {name} must be a number, got {v!r}")
         if int(self.width) != self.width or int(self.height) != self.height:
             raise CameraError("camera width and height must be integers")
         if self.width <= 0 or self.height <= 0:
@@ -213,8 +217,8 @@ class Camera:
             raise CameraError(f"camera is missing {', '.join(missing)}")
         try:
             pose = np.array(data["camera_to_world"], dtype=float)
-            return cls(data["width"], data["height"], float(data["fx"]), float(data["fy"]),
-                       float(data["cx"]), float(data["cy"]), pose)
+            return cls(data["width"], data["height"], data["fx"], data["fy"], data["cx"],
+                       data["cy"], pose)
         except (TypeError, ValueError) as exc:
             if isinstance(exc, CameraError):
                 raise
@@ -226,9 +230,11 @@ class Camera:
                 shelf_height: float = 0.6, resolution: int = DEFAULT_RESOLUTION) -> Camera:
         """PrimeSense-like camera in front of the open face, above the floor, pitched down.
 
-        The pose scales with the shelf: the camera stands back from the opening far enough that a
-        58 degree horizontal field of view covers the whole floor, and looks at the middle of the
-        floor's depth from half the shelf height.
+        58 degree horizontal field of view, square pixels. The pose scales with the shelf: the
+        camera stands ``0.98 (W / 2) / tan(29 deg)`` in front of the opening at half the shelf
+        height, pitched down so that the front edge of the floor lies at 90 % of the image
+        height; the front corners of the floor then sit just inside the image (the pitch brings
+        them in) and the whole floor is in view.
         """
         f = 0.5 * resolution / math.tan(math.radians(PRIMESENSE_HFOV_DEG / 2))
         c = (resolution - 1) / 2.0
@@ -256,9 +262,10 @@ class Camera:
 
 
 def _default_pose(w: float, d: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-    # Far enough back that the front corners of the floor (x = +-w/2 at y = 0) fit the 58 degree
-    # field of view with a little room, half the shelf height up, and pitched down so that the
-    # front edge of the floor lies at 90 % of the image height.
+    # 0.98 of the distance at which a level camera would just fit the floor's front corners
+    # (x = +-w/2 at y = 0) in the 58 degree field of view: the downward pitch brings them in by a
+    # few pixels. Half the shelf height up, pitched so the floor's front edge is at 90 % of the
+    # image height.
     half = math.radians(PRIMESENSE_HFOV_DEG / 2)
     back = 0.98 * (w / 2) / math.tan(half)
     up = 0.5 * h

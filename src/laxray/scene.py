@@ -55,7 +55,8 @@ class Shelf:
     def __post_init__(self) -> None:
         for name in ("width", "depth", "height"):
             v = getattr(self, name)
-            if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+            if (isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v)
+                    or v <= 0):
                 raise SceneError(f"shelf {name} must be a positive number, got {v!r}")
             object.__setattr__(self, name, float(v))
 
@@ -269,7 +270,7 @@ class Scene:
         raw = data["bodies"]
         if not isinstance(raw, list) or not raw:
             raise SceneError("bodies must be a non-empty list")
-        bodies = tuple(_body_from_dict(b, k) for k, b in enumerate(raw))
+        bodies = tuple(_body_from_dict(b, k, data.get("target_id")) for k, b in enumerate(raw))
         flagged = [b["id"] for b in raw if isinstance(b, dict) and b.get("target") is True]
         target = data.get("target_id")
         if isinstance(target, list):
@@ -342,7 +343,7 @@ def _point(v: Any, who: str, key: str) -> tuple[float, float]:
     return float(v[0]), float(v[1])
 
 
-def _body_from_dict(b: Any, k: int) -> Body:
+def _body_from_dict(b: Any, k: int, target_id: Any = None) -> Body:
     if not isinstance(b, dict):
         raise SceneError(f"bodies[{k}] must be an object")
     if "id" not in b:
@@ -356,7 +357,8 @@ def _body_from_dict(b: Any, k: int) -> Body:
     height = _number(b, "height", who)
     if height <= 0:
         raise SceneError(f"{who}: height must be positive, got {height}")
-    color = b.get("color", default_color(b["id"]))
+    is_target = b.get("target") is True or b["id"] == target_id
+    color = b.get("color", TARGET_COLOR if is_target else default_color(b["id"]))
     if (not isinstance(color, list | tuple) or len(color) != 3
             or not all(_is_int(c) and 0 <= c <= 255 for c in color)):
         raise SceneError(f"{who}: color must be three integers 0-255, got {color!r}")
@@ -471,6 +473,9 @@ def write_atomic(path: str | os.PathLike, data: str | bytes) -> Path:
     try:
         with os.fdopen(fd, mode) as fh:
             fh.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; give it the usual mode
         os.replace(tmp, p)
     except BaseException:
         try:
