@@ -3,12 +3,19 @@
 The paper's equations (1)-(3)::
 
     p'_t(x, y) = min(p_t(x, y), p'_{t-1}(x, y))
-    P(x, t)    = sum_y p'_t(x, y)            (normalised here so that it sums to 1)
+    P(x, t)    = sum_y p'_t(x, y)
     c(t)       = -sum_x P(x, t) log P(x, t)
+
+Each ``p_t`` sums to 1, so ``p'_t`` and ``P`` sum to at most 1: mass that a view rules out is
+gone, not spread over what is left. That makes ``c(t)`` fall whenever a push reveals (or is
+predicted to reveal) a place the target could have been, which is what DER-n minimises; a
+renormalised ``P`` would instead make a push that empties the likeliest place look bad.
+``Belief.P_normalised`` gives the distribution that sums to 1.
 
 ``fusion="min"`` is exactly that. ``fusion="poses"`` is the exact variant a network cannot give:
 the target never moves, so a pose once ruled out stays ruled out; the kept pose set is
-intersected over time and ``p'_t`` is the occupancy of the surviving poses.
+intersected over time and ``p'_t`` is the occupancy of the surviving poses, on the scale of the
+first view (so that it, too, only loses mass).
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ def column_distribution(p: np.ndarray) -> np.ndarray:
 
 
 def entropy(P: np.ndarray) -> float:  # noqa: N803 - the paper's name
-    """Shannon entropy (nats) of a 1D distribution; 0 log 0 = 0."""
+    """``-sum P log P`` (nats); 0 log 0 = 0. ``P`` need not sum to 1 (the paper's ``c(t)``)."""
     q = np.asarray(P, dtype=float)
     q = q[q > 0]
     return float(-(q * np.log(q)).sum())
@@ -45,11 +52,11 @@ class Belief:
     p : numpy.ndarray
         ``p_t``, the current observation's 2D occupancy (sums to 1, or all zero).
     fused : numpy.ndarray
-        ``p'_t``, fused with the history.
+        ``p'_t``, fused with the history (sums to at most 1).
     P : numpy.ndarray
-        ``P(x, t)``, the 1D distribution over image columns (sums to 1).
+        ``P(x, t)``, column sums of ``p'_t`` (sums to at most 1).
     entropy : float
-        ``c(t)``.
+        ``c(t) = -sum P log P``.
     alive : numpy.ndarray or None
         Pose-set fusion: which enumerated poses are still possible.
     fusion : str
@@ -65,13 +72,19 @@ class Belief:
     alive: np.ndarray | None
     fusion: str
     step: int
+    scale: float = 1.0
 
     @classmethod
     def from_fused(cls, p: np.ndarray, fused: np.ndarray, alive: np.ndarray | None, fusion: str,
-                   step: int) -> Belief:
+                   step: int, scale: float = 1.0) -> Belief:
         """Build a belief, deriving ``P`` and the entropy."""
-        P = column_distribution(fused)  # noqa: N806
-        return cls(p, fused, P, entropy(P), alive, fusion, step)
+        P = np.asarray(fused, dtype=float).sum(axis=0)  # noqa: N806
+        return cls(p, fused, P, entropy(P), alive, fusion, step, scale)
+
+    @property
+    def P_normalised(self) -> np.ndarray:  # noqa: N802
+        """``P`` rescaled to sum to 1."""
+        return normalise(self.P)
 
 
 class Perception(Protocol):
@@ -82,13 +95,19 @@ class Perception(Protocol):
         ...
 
 
-def fuse_min(p: np.ndarray, prior: np.ndarray | None) -> np.ndarray:
-    """``min(p_t, p'_{t-1})``; if that leaves nothing (the history ruled out everything the
-    current view allows), the current ``p_t`` alone."""
+def fuse_min(p: np.ndarray, prior: np.ndarray | None, fallback: bool = True) -> np.ndarray:
+    """``min(p_t, p'_{t-1})``.
+
+    If that leaves nothing (the history ruled out everything the current view allows) and
+    ``fallback`` is set, the current ``p_t`` alone: a real view cannot be wrong about the
+    target's absence everywhere. For a *predicted* view pass ``fallback=False``: a prediction
+    that empties every remaining place means the target will be seen, and the empty ``p'``
+    (entropy 0) says so.
+    """
     if prior is None:
         return p
     fused = np.minimum(p, prior)
-    return fused if fused.any() else p
+    return fused if (fused.any() or not fallback) else p
 
 
 def check_observation(obs: Observation) -> None:
@@ -135,22 +154,33 @@ class ExactPerception:
     def update(self, obs: Observation, prior: Belief | None = None,
                depth: np.ndarray | None = None,
                target_mask: np.ndarray | None = None) -> Belief:
-        """Fuse an observation (or a predicted depth image and mask) into ``prior``."""
-        if depth is None:
+        """Fuse an observation (or a predicted depth image and mask) into ``prior``.
+
+        With ``depth`` given the view is a prediction: the history is never reset by it (see
+        :func:`fuse_min`).
+        """
+        predicted = depth is not None
+        if not predicted:
             check_observation(obs)
         table = self.table(obs)
         cons = self.occupancy.consistency(obs, table, depth, target_mask)
-        return self.fuse(table, cons.keep, prior)
+        return self.fuse(table, cons.keep, prior, predicted)
 
-    def fuse(self, table: PoseTable, keep: np.ndarray, prior: Belief | None) -> Belief:
+    def fuse(self, table: PoseTable, keep: np.ndarray, prior: Belief | None,
+             predicted: bool = False) -> Belief:
         """The belief after an observation that keeps the poses ``keep``."""
         step = 1 if prior is None else prior.step + 1
-        p = normalise(table.occupancy(keep))
+        raw = table.occupancy(keep)
+        total = float(raw.sum())
+        p = raw / total if total > 0 else raw
         if self.fusion == "poses":
-            alive = keep if prior is None or prior.alive is None else keep & prior.alive
-            if not alive.any():
-                alive = keep  # the history contradicts the view: trust the view
-            fused = p if alive is keep else normalise(table.occupancy(alive))
-            return Belief.from_fused(p, fused, alive, "poses", step)
-        fused = fuse_min(p, None if prior is None else prior.fused)
+            fresh = prior is None or prior.alive is None
+            alive = keep if fresh else keep & prior.alive
+            scale = total if fresh else prior.scale
+            if (not alive.any() and not predicted) or scale <= 0:
+                alive, scale = keep, total  # the history contradicts the view: start over
+            fused = raw if alive is keep else table.occupancy(alive)
+            fused = fused / scale if scale > 0 else fused
+            return Belief.from_fused(p, fused, alive, "poses", step, scale)
+        fused = fuse_min(p, None if prior is None else prior.fused, fallback=not predicted)
         return Belief.from_fused(p, fused, keep, "min", step)

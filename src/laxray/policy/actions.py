@@ -224,7 +224,7 @@ def candidates(obs: Observation, blade: BladeSpec = BladeSpec(), insertion: floa
             if dist < min_distance or not (-hw + t2 <= xs <= hw - t2):
                 continue
             # the blade's way in: a plate from the front to the tip at x = xs
-            lane = (np.abs(pts_all[:, 0] - xs) < t2 + clearance) & (pts_all[:, 1] < y_tip)
+            lane = others & (np.abs(pts_all[:, 0] - xs) < t2 + clearance) & (pts_all[:, 1] < y_tip)
             if lane.any():
                 continue
             out.append(Action(v.label, direction, float(dist), (float(xs), float(y_tip))))

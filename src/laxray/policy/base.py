@@ -6,9 +6,11 @@ import re
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from ..observation import Observation
 from ..perception.belief import Belief, Perception
-from .actions import Action
+from .actions import Action, BodyView, body_views, candidates
 
 _REGISTRY: dict[str, Callable[..., Policy]] = {}
 _PATTERNS: list[tuple[re.Pattern, Callable[..., Policy]]] = []
@@ -17,19 +19,62 @@ _PATTERNS: list[tuple[re.Pattern, Callable[..., Policy]]] = []
 class Policy:
     """A search policy: one decision per step, from the observation and the belief.
 
-    Subclasses set ``name`` and implement :meth:`decide`. A policy never sees the scene.
+    Subclasses set ``name`` and implement :meth:`choose` (pick one of the feasible pushes). A
+    policy never sees the scene. The base class remembers what its last push did: when the
+    pushed body barely moved (something unseen held it, or it was already against a wall),
+    pushes from the same place in the same direction are not offered again this episode.
     """
 
     name = "policy"
+    #: A push that moved its body less than this share of the planned distance failed.
+    stuck_share = 0.3
 
     def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode; ``perception`` is what the search loop perceives with (policies
         that predict future observations evaluate them with it)."""
         self.perception = perception
+        self._last: tuple[Action, float, float] | None = None
+        self._blocked: list[tuple[str, float, float]] = []
 
     def decide(self, obs: Observation, belief: Belief) -> Action | None:
         """The next push, or None when no push is possible."""
+        if not hasattr(self, "_blocked"):
+            self.reset(getattr(self, "perception", None))
+        views = body_views(obs)
+        self._learn(views)
+        actions = [a for a in candidates(obs, views=views) if not self._is_blocked(a)]
+        if not actions:
+            return None
+        action = self.choose(obs, belief, actions, views)
+        if action is not None:
+            v = next(v for v in views if v.label == action.label)
+            self._last = (action, v.x_min, v.x_max)
+        return action
+
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
+        """Pick one of ``actions`` (all feasible and not known to fail)."""
         raise NotImplementedError
+
+    def _learn(self, views: list[BodyView]) -> None:
+        if self._last is None:
+            return
+        action, x0, x1 = self._last
+        self._last = None
+        # the body now nearest to where the pushed one was (labels may change between frames)
+        centre = 0.5 * (x0 + x1)
+        same = [v for v in views if v.label == action.label]
+        pool = same or views
+        if not pool:
+            return
+        v = min(pool, key=lambda v: abs(0.5 * (v.x_min + v.x_max) - centre))
+        moved = action.sign * (0.5 * (v.x_min + v.x_max) - centre)
+        if moved < self.stuck_share * action.distance:
+            self._blocked.append((action.direction, *action.start))
+
+    def _is_blocked(self, a: Action, radius: float = 0.02) -> bool:
+        return any(d == a.direction and np.hypot(x - a.start[0], y - a.start[1]) < radius
+                   for d, x, y in self._blocked)
 
     def __repr__(self) -> str:
         return f"<policy {self.name}>"

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..observation import Observation
 from ..perception.belief import Belief
-from .actions import Action, BodyView, body_views, candidates, predict
+from .actions import Action, BodyView, predict
 from .base import Policy, register
 
 
@@ -48,10 +48,10 @@ class DAR(Policy):
 
     name = "dar"
 
-    def decide(self, obs: Observation, belief: Belief) -> Action | None:
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
         """The push with the largest reduction of the covered ``P`` mass."""
-        views = body_views(obs)
-        ranked = rank_by_area(obs, belief.P, candidates(obs, views=views), views)
+        ranked = rank_by_area(obs, belief.P, actions, views)
         return ranked[0][1] if ranked else None
 
 

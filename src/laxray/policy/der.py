@@ -13,7 +13,7 @@ import math
 
 from ..observation import Observation
 from ..perception.belief import Belief, ExactPerception
-from .actions import Action, body_views, candidates, predict
+from .actions import Action, BodyView, body_views, candidates, predict
 from .base import Policy, register
 from .dar import covers_target
 
@@ -35,15 +35,16 @@ class DER(Policy):
         self.n = int(n)
         self.beam = beam
         self.name = f"der-{self.n}"
-        self.perception = None
+        self.reset()
 
-    def _children(self, obs: Observation, belief: Belief) -> list[tuple[float, Action,
-                                                                        Observation, Belief]]:
+    def _children(self, obs: Observation, belief: Belief,
+                  actions: list[Action] | None = None, views: list[BodyView] | None = None,
+                  ) -> list[tuple[float, Action, Observation, Belief]]:
         perception = self.perception or ExactPerception()
-        views = body_views(obs)
+        views = body_views(obs) if views is None else views
         by_label = {v.label: v for v in views}
         out = []
-        for a in candidates(obs, views=views):
+        for a in candidates(obs, views=views) if actions is None else actions:
             pred = predict(obs, a, by_label[a.label])
             if covers_target(obs, pred):
                 continue
@@ -62,15 +63,16 @@ class DER(Policy):
             children = children[: self.beam]
         return min(self._value(pred, b, depth - 1) for _, _, pred, b in children)
 
-    def decide(self, obs: Observation, belief: Belief) -> Action | None:
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
         """The first push of the best ``n``-step plan."""
-        children = self._children(obs, belief)
+        children = self._children(obs, belief, actions, views)
         if not children:
             return None
         if self.n == 1:
             return children[0][1]
         best, best_v = None, math.inf
-        for e, a, pred, b in children:
+        for _, a, pred, b in children:
             v = self._value(pred, b, self.n - 1)
             if v < best_v - 1e-12:
                 best, best_v = a, v

@@ -11,7 +11,7 @@ import numpy as np
 from ..observation import Observation
 from ..perception.belief import Belief, Perception, column_distribution, fuse_min
 from ..perception.occupancy import normalise
-from .actions import Action, body_views, candidates
+from .actions import Action, BodyView
 from .base import Policy, register
 from .dar import rank_by_area
 
@@ -35,10 +35,10 @@ class Uniform(Policy):
         self._fused = fused
         return column_distribution(fused)
 
-    def decide(self, obs: Observation, belief: Belief) -> Action | None:
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
         """The push that uncovers the most of the uniform ``P``."""
-        views = body_views(obs)
-        ranked = rank_by_area(obs, self.uniform_P(obs), candidates(obs, views=views), views)
+        ranked = rank_by_area(obs, self.uniform_P(obs), actions, views)
         return ranked[0][1] if ranked else None
 
 
