@@ -110,8 +110,14 @@ def fuse_min(p: np.ndarray, prior: np.ndarray | None, fallback: bool = True) -> 
     return fused if (fused.any() or not fallback) else p
 
 
-def check_observation(obs: Observation) -> None:
-    """Refuse what perception cannot use, naming the problem."""
+def check_observation(obs: Observation, target_visible: bool | None = None,
+                      allow_missing: bool = False) -> None:
+    """Refuse what perception cannot use, naming the problem.
+
+    ``target_visible=True`` says the caller knows the target is in view (e.g. from a colour
+    detector): an empty target mask is then an error rather than "hidden". NaN depth (no
+    reading) is an error unless ``allow_missing``, when it counts as unknown.
+    """
     if obs.amodal_mask is not None:
         raise ValueError("perception got an observation that still carries the ground-truth "
                          "amodal mask; pass obs.without_truth()")
@@ -124,8 +130,19 @@ def check_observation(obs: Observation) -> None:
                          f"{obs.target_mask.shape[0]} but the camera is {w} x {h}")
     if obs.segmentation is not None and obs.segmentation.shape != (h, w):
         raise ValueError("segmentation does not match the camera's image size")
-    if not np.isfinite(obs.depth).any():
+    finite = np.isfinite(obs.depth)
+    if not finite.any():
         raise ValueError("depth image has no valid reading")
+    if np.isinf(obs.depth).any() or (obs.depth[finite] <= 0).any():
+        raise ValueError("depth image has infinite, zero or negative values (use NaN for "
+                         "pixels without a reading)")
+    if not allow_missing and not finite.all():
+        raise ValueError(f"depth image has {int((~finite).sum())} NaN pixels (no reading); "
+                         "allow missing readings to treat them as unknown")
+    if obs.target_mask.dtype != bool:
+        raise ValueError(f"target mask must be boolean, got {obs.target_mask.dtype}")
+    if target_visible and not obs.target_mask.any():
+        raise ValueError("the target is said to be visible but its mask is empty")
 
 
 @dataclass
@@ -138,10 +155,13 @@ class ExactPerception:
         The pose test and grid.
     fusion : {"min", "poses"}
         The paper's min-fusion, or the exact pose-set intersection.
+    allow_missing : bool
+        Accept NaN depth pixels (no reading) as unknown instead of refusing the image.
     """
 
     occupancy: ExactOccupancy = ExactOccupancy()
     fusion: str = "min"
+    allow_missing: bool = False
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
@@ -152,8 +172,8 @@ class ExactPerception:
         return self.occupancy.table(obs)
 
     def update(self, obs: Observation, prior: Belief | None = None,
-               depth: np.ndarray | None = None,
-               target_mask: np.ndarray | None = None) -> Belief:
+               depth: np.ndarray | None = None, target_mask: np.ndarray | None = None,
+               target_visible: bool | None = None) -> Belief:
         """Fuse an observation (or a predicted depth image and mask) into ``prior``.
 
         With ``depth`` given the view is a prediction: the history is never reset by it (see
@@ -161,7 +181,7 @@ class ExactPerception:
         """
         predicted = depth is not None
         if not predicted:
-            check_observation(obs)
+            check_observation(obs, target_visible, self.allow_missing)
         table = self.table(obs)
         cons = self.occupancy.consistency(obs, table, depth, target_mask)
         return self.fuse(table, cons.keep, prior, predicted)

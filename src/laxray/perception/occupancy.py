@@ -237,9 +237,11 @@ def pose_table(camera: Camera, shelf: Shelf, target_size: tuple[float, float, fl
         xs = np.linspace(-hw + ex, hw - ex, grid.nx) if hw > ex else np.zeros(grid.nx)
         ys = (np.linspace(ey, shelf.depth - ey, grid.ny) if shelf.depth > 2 * ey
               else np.full(grid.ny, shelf.depth / 2))
-        # half a step each way (a whole step at an end, where the range stops at the wall)
-        hx = 0.5 * (xs[1] - xs[0]) if grid.nx > 1 else hw
-        hy = 0.5 * (ys[1] - ys[0]) if grid.ny > 1 else shelf.depth / 2
+        # half a step each way; plus what a turn within delta changes the extent by, since a
+        # target turned so can stand that much nearer the wall than the end of the range
+        turn = math.hypot(a, b) * math.sin(delta)
+        hx = (0.5 * (xs[1] - xs[0]) if grid.nx > 1 else hw) + turn
+        hy = (0.5 * (ys[1] - ys[0]) if grid.ny > 1 else shelf.depth / 2) + turn
         (ca, cb), (ga, gb) = _slack(a, b, hx, hy, yaw, delta)
         for x in xs:
             for y in ys:

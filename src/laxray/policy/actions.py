@@ -58,15 +58,24 @@ class Action:
     direction : str
         ``"left"`` (-x) or ``"right"`` (+x).
     distance : float
-        Push distance, metres.
+        Blade travel, metres.
     start : tuple of float
         Blade tip start ``(x, y)`` in the shelf frame (the paper's lateral position and depth).
+    approach : float
+        Blade travel before it meets the body (the clearance it starts at); the body is
+        expected to move ``distance - approach``.
     """
 
     label: int
     direction: str
     distance: float
     start: tuple[float, float]
+    approach: float = 0.0
+
+    @property
+    def body_shift(self) -> float:
+        """Expected signed displacement of the body along x."""
+        return self.sign * max(self.distance - self.approach, 0.0)
 
     @property
     def sign(self) -> float:
@@ -76,7 +85,8 @@ class Action:
     def to_dict(self) -> dict:
         """JSON-friendly form."""
         return {"label": int(self.label), "direction": self.direction,
-                "distance": float(self.distance), "start": [float(v) for v in self.start]}
+                "distance": float(self.distance), "start": [float(v) for v in self.start],
+                "approach": float(self.approach)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -227,7 +237,8 @@ def candidates(obs: Observation, blade: BladeSpec = BladeSpec(), insertion: floa
             lane = others & (np.abs(pts_all[:, 0] - xs) < t2 + clearance) & (pts_all[:, 1] < y_tip)
             if lane.any():
                 continue
-            out.append(Action(v.label, direction, float(dist), (float(xs), float(y_tip))))
+            out.append(Action(v.label, direction, float(dist + clearance),
+                              (float(xs), float(y_tip)), clearance))
     return out
 
 
@@ -275,7 +286,7 @@ def predict(obs: Observation, action: Action, view: BodyView | None = None) -> O
             raise ValueError(f"no visible body with label {action.label}")
     bg_depth = background(obs.camera, obs.shelf)[0]
     depth, seg = _move_pixels(obs.depth, obs.segmentation, np.int32(action.label), view.pixels,
-                              view.points, action.sign * action.distance,
+                              view.points, action.body_shift,
                               bg_depth.astype(np.float32),
                               np.ascontiguousarray(obs.camera.world_to_camera), obs.camera.fx,
                               obs.camera.fy, obs.camera.cx, obs.camera.cy)

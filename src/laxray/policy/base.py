@@ -69,7 +69,7 @@ class Policy:
             return
         v = min(pool, key=lambda v: abs(0.5 * (v.x_min + v.x_max) - centre))
         moved = action.sign * (0.5 * (v.x_min + v.x_max) - centre)
-        if moved < self.stuck_share * action.distance:
+        if moved < self.stuck_share * abs(action.body_shift):
             self._blocked.append((action.direction, *action.start))
 
     def _is_blocked(self, a: Action, radius: float = 0.02) -> bool:
