@@ -100,3 +100,68 @@ def test_segmentation_colors_distinct() -> None:
     assert img.shape == (2, 2, 3)
     np.testing.assert_array_equal(img[1, 0], c[31])
 
+
+
+# ---------------------------------------------------------------------------------------------
+# occupancy: P along the bottom of an image, and the two-panel figure
+
+
+def _image_axes(h: int = 40, w: int = 60):
+    fig = _agg_figure((4, 3), 72)
+    ax = fig.add_subplot()
+    ax.imshow(np.zeros((h, w)), cmap="gray")
+    return fig, ax
+
+
+def test_draw_P_along_the_bottom_edge() -> None:
+    from laxray.viz import P_STRIP_FRACTION, draw_P
+
+    h, w = 40, 60
+    fig, ax = _image_axes(h, w)
+    limits = ax.get_xlim(), ax.get_ylim()
+    P = np.zeros(w)  # noqa: N806
+    P[10:20] = 1.0
+    P[15] = 2.0
+    line, fill = draw_P(ax, P / P.sum(), h, "yellow", label="current")
+    assert (ax.get_xlim(), ax.get_ylim()) == limits  # the image keeps its frame
+    x, y = line.get_data()
+    np.testing.assert_array_equal(x, np.arange(w))
+    base = h - 0.5
+    assert y[0] == pytest.approx(base)  # zero mass: on the bottom edge
+    assert base - y.min() == pytest.approx(P_STRIP_FRACTION * h)  # the peak: a fixed share
+    assert int(np.argmin(y)) == 15
+    assert fill is not None and line.get_label() == "current"
+    # a shared scale: half the peak value reaches half the strip
+    line2, fill2 = draw_P(ax, np.full(w, 0.5), h, "white", scale=1.0, fraction=0.5, fill=False)
+    assert fill2 is None
+    np.testing.assert_allclose(line2.get_ydata(), base - 0.25 * h)
+    # all zero or NaN draws a flat line, no error
+    line3, _ = draw_P(ax, np.full(w, np.nan), h, "blue")
+    np.testing.assert_allclose(line3.get_ydata(), base)
+    fig.canvas.draw()
+
+
+def test_occupancy_figure(tmp_path: Path, scene_obs) -> None:
+    from laxray.perception.belief import ExactPerception
+    from laxray.viz import OCCUPANCY_DPI, OCCUPANCY_FIGSIZE, occupancy_figure
+
+    _, obs = scene_obs
+    obs = obs.without_truth()
+    belief = ExactPerception().update(obs)
+    out = occupancy_figure(obs, belief, None, tmp_path / "occ.png")
+    assert out == tmp_path / "occ.png"
+    assert {p.name for p in tmp_path.iterdir()} == {"occ.png"}
+    img = _read_png(out)
+    w, h = (round(s * OCCUPANCY_DPI) for s in OCCUPANCY_FIGSIZE)
+    assert img.shape[:2] == (h, w)
+    assert len(np.unique(img[::5, ::5, :3].reshape(-1, 3), axis=0)) > 50
+    # a plain array works too, with or without P
+    small = occupancy_figure(obs, belief.p, belief.P_normalised, tmp_path / "small.png", dpi=40,
+                             title="p only")
+    assert _read_png(small).shape[:2] == (round(OCCUPANCY_FIGSIZE[1] * 40),
+                                          round(OCCUPANCY_FIGSIZE[0] * 40))
+    with pytest.raises(ValueError, match="shape"):
+        occupancy_figure(obs, belief.p[:-1], None, tmp_path / "bad.png")
+    with pytest.raises(ValueError, match="entries"):
+        occupancy_figure(obs, belief.p, belief.P[:-1], tmp_path / "bad.png")
+    assert not (tmp_path / "bad.png").exists()

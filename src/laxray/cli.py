@@ -1,4 +1,5 @@
-"""The ``laxray`` command: generate, render and push shelf scenes, and draw a demo figure.
+"""The ``laxray`` command: generate, render and push shelf scenes, draw a demo figure, compute
+the target occupancy of a view and run a mechanical search.
 
 Every command checks its arguments and its output folder before doing any work, writes each
 output through a temporary file in the same folder and a rename (a failure leaves the old file
@@ -23,6 +24,8 @@ from pathlib import Path
 #: Exit status of a bad argument or a bad input.
 EXIT_USAGE = 2
 MAX_OCCLUDERS = 30
+#: Most target poses ``--grid`` may enumerate (each takes some 12 kB at 256 x 256 pixels).
+MAX_GRID_POSES = 50_000
 
 
 class CLIError(Exception):
@@ -107,6 +110,99 @@ def _distance(text: str) -> float:
     return v
 
 
+def _grid_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {n}")
+    return n
+
+
+def _steps(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative number of pushes, got {n}")
+    return n
+
+
+def _threshold(text: str) -> float:
+    v = _finite(text)
+    if not 0.0 < v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be a visible fraction in (0, 1], got {v:g}")
+    return v
+
+
+def _known_policies() -> str:
+    """The registered policy names, patterns written readably (``der-N``)."""
+    import re
+
+    from .policy.base import available
+
+    names, pattern = [], False
+    for name in available():
+        readable = re.sub(r"\(\\d\+\)", "N", name)
+        pattern |= readable != name
+        names.append(readable)
+    return ", ".join(names) + (", where N is a positive integer" if pattern else "")
+
+
+def _policy(text: str) -> str:
+    from .policy.base import make_policy
+
+    try:
+        make_policy(text)
+    except ValueError as exc:
+        if str(exc).startswith("unknown policy"):
+            raise argparse.ArgumentTypeError(
+                f"unknown policy {text!r} (known: {_known_policies()})") from None
+        raise argparse.ArgumentTypeError(f"policy {text!r}: {exc}") from None
+    return text.lower()
+
+
+def _perception(text: str) -> str:
+    from .search import PERCEPTIONS
+
+    if text.lower() not in PERCEPTIONS:
+        raise argparse.ArgumentTypeError(
+            f"unknown perception {text!r} (known: {', '.join(PERCEPTIONS)})")
+    return text.lower()
+
+
+def _grid_spec(values: Sequence[int] | None):
+    """The ``GridSpec`` of ``--grid NX NY NROT`` (the default enumeration when not given)."""
+    from .perception.occupancy import DEFAULT_GRID, GridSpec
+
+    if values is None:
+        return DEFAULT_GRID
+    nx, ny, nrot = values
+    total = nx * ny * nrot
+    if total > MAX_GRID_POSES:
+        raise CLIError(f"--grid {nx} {ny} {nrot} enumerates {total} target poses; at most "
+                       f"{MAX_GRID_POSES} are allowed")
+    try:
+        return GridSpec(nx, ny, nrot)
+    except ValueError as exc:
+        raise CLIError(f"--grid: {exc}") from None
+
+
+def _json_default(obj):
+    """``json.dumps`` fallback for NumPy scalars and arrays."""
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, tuple | set | frozenset):
+        return list(obj)
+    raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
+
+
 # ---------------------------------------------------------------------------------------------
 # output files
 
@@ -152,6 +248,27 @@ def _save_scene(scene, path: Path) -> None:
         save_scene(scene, path)
     except OSError as exc:
         raise CLIError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def _old_content(path: Path) -> bytes | None:
+    """What ``path`` holds now (None when it is no file), to put back if a later write fails."""
+    try:
+        return path.read_bytes() if path.is_file() else None
+    except OSError:
+        return None
+
+
+def _restore(path: Path, old: bytes | None) -> None:
+    """Undo a write: put the old content back, or remove a file that was not there."""
+    from .scene import write_atomic
+
+    try:
+        if old is None:
+            path.unlink(missing_ok=True)
+        else:
+            write_atomic(path, old)
+    except OSError:
+        pass
 
 
 def _load_scene(path: str):
@@ -264,6 +381,114 @@ def _cmd_push(args: argparse.Namespace) -> int:
     print(f"  blade start: ({result.start[0]:.4f}, {result.start[1]:.4f}) m")
     print(f"  target visible after the push: {visible:.0%}")
     print(f"wrote {out}")
+    return 0
+
+
+def _occupancy_npz(p, P, obs, entropy: float, grid) -> bytes:  # noqa: N803
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.savez_compressed(
+        buf,
+        p=np.asarray(p, dtype=float),
+        P=np.asarray(P, dtype=float),
+        depth=obs.depth,
+        target_mask=obs.target_mask,
+        entropy=np.array(entropy),
+        grid=np.array([grid.nx, grid.ny, grid.nrot]),
+    )
+    return buf.getvalue()
+
+
+def _cmd_occupancy(args: argparse.Namespace) -> int:
+    grid = _grid_spec(args.grid)
+    out = _check_output_file(args.output)
+    png = out.with_suffix(".png")
+    if png == out:
+        raise CLIError(f"output {out} ends in .png, the name of the picture written beside it; "
+                       "give the .npz file name")
+    if png.is_dir():
+        raise CLIError(f"{png}, the picture written beside {out}, is a folder")
+    scene = _load_scene(args.scene)
+
+    from .perception.belief import ExactPerception, entropy
+    from .perception.occupancy import ExactOccupancy
+    from .render import render
+    from .viz import occupancy_figure
+
+    obs = render(scene).without_truth()
+    belief = ExactPerception(occupancy=ExactOccupancy(grid=grid)).update(obs)
+    p = belief.p
+    if not float(p.sum()) > 0:
+        raise CLIError(f"no target pose on the {grid.nx} x {grid.ny} x {grid.nrot} grid covers "
+                       "any pixel of the image: nothing to write")
+    P = belief.P_normalised  # noqa: N806 - one observation: the normalised column sums of p
+    c = entropy(P)
+    kept = int(belief.alive.sum()) if belief.alive is not None else None
+
+    old_npz = _old_content(out)
+    _write_bytes(out, _occupancy_npz(p, P, obs, c, grid))
+    title = (f"{Path(args.scene).name}: target occupancy on a {grid.nx} x {grid.ny} x "
+             f"{grid.nrot} pose grid, entropy of P = {c:.3f} nats")
+    try:
+        occupancy_figure(obs, p, P, png, title=title)
+    except OSError as exc:
+        _restore(out, old_npz)
+        raise CLIError(f"cannot write {png}: {exc.strerror or exc}") from None
+    except BaseException:
+        _restore(out, old_npz)
+        raise
+    h, w = p.shape
+    poses = f", {kept} of {grid.size} poses consistent" if kept is not None else ""
+    print(f"wrote {out}: p ({w} x {h}), P ({w} columns), depth, target_mask; "
+          f"grid {grid.nx} x {grid.ny} x {grid.nrot}{poses}")
+    print(f"wrote {png}")
+    print(f"entropy of P: {c:.4f} nats")
+    return 0
+
+
+def _percent(v: float) -> str:
+    """A visible fraction as a percentage, rounded down (89.96 % never reads as 90 %)."""
+    return f"{math.floor(v * 1000 + 1e-9) / 10:.1f}%"
+
+
+def _cmd_search(args: argparse.Namespace) -> int:
+    scene = _load_scene(args.scene)
+    from .search import search
+
+    episode = search(scene, args.policy, args.perception, max_steps=args.max_steps,
+                     success=args.success, fusion=args.fusion)
+    if args.json:
+        print(json.dumps(episode.to_dict(), default=_json_default))
+        return 0
+    print(f"search {args.scene}: policy {episode.policy}, {episode.perception} perception, "
+          f"{args.fusion} fusion, budget {args.max_steps} pushes, found at "
+          f"{_percent(args.success)} visible")
+    print(f"  start: {_percent(episode.initial_visible)} of the target visible, "
+          f"entropy {episode.initial_entropy:.3f}")
+    for k, r in enumerate(episode.records, 1):
+        a = r.action
+        planned = float(a["distance"])
+        dist = f"{r.distance:.3f} m"
+        if abs(r.distance - planned) > 5e-4:
+            dist += f" of {planned:.3f} planned"
+        moved = ", ".join(str(i) for i in r.moved) or "nothing"
+        print(f"  step {k}: body {a['label']} {a['direction']} {dist}; moved {moved} "
+              f"({r.stopped_by}); {_percent(r.visible_fraction)} visible, entropy {r.entropy:.3f}, "
+              f"decided in {r.decision_time:.3f} s")
+    n = episode.steps
+    pushes = f"{n} push" + ("" if n == 1 else "es")
+    if episode.success:
+        how = (f"the target was revealed after {pushes}" if n
+               else "the target was already visible")
+        print(f"success: yes, {how}")
+    elif episode.end == "no-action":
+        print(f"success: no, no feasible push was left after {pushes}")
+    else:
+        last = episode.records[-1].visible_fraction if episode.records else \
+            episode.initial_visible
+        print(f"success: no, the budget of {pushes} was spent with {_percent(last)} of the "
+              "target visible")
     return 0
 
 
@@ -398,6 +623,51 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="laxray-out", metavar="DIR",
                    help="output folder, created if missing (default %(default)s)")
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser(
+        "occupancy", help="where the hidden target can be, from one view",
+        description="Render the scene and compute the exact target occupancy of that view "
+                    "(every target pose on a grid of floor positions and rotations that the "
+                    "depth image and the target's visible pixels allow; paper Section IV-A). "
+                    "Writes a NumPy .npz with p (2D occupancy over the image, sums to 1), P "
+                    "(its normalised column sums, one per image column), depth and "
+                    "target_mask, and a picture beside it (the same name ending in .png): the "
+                    "depth image with P along its bottom edge, and p over the RGB image. "
+                    "Prints the entropy of P.")
+    p.add_argument("scene", metavar="SCENE.json", help="scene file to observe")
+    p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
+                   help="occupancy model: exact (pose enumeration; the default)")
+    p.add_argument("--grid", type=_grid_count, nargs=3, metavar=("NX", "NY", "NROT"),
+                   default=None,
+                   help="target poses across the shelf, into it, and rotations (default: the "
+                        f"paper's 14 16 8; at most {MAX_GRID_POSES} poses in all)")
+    p.add_argument("-o", "--output", required=True, metavar="OCC.npz",
+                   help="file to write; the picture goes beside it with the suffix .png")
+    p.set_defaults(func=_cmd_occupancy)
+
+    p = sub.add_parser(
+        "search", help="push occluders until the target is revealed",
+        description="Mechanical search (paper Section IV): observe, compute the target "
+                    "occupancy, let the policy choose a push, push in FOSS, and repeat until "
+                    "the target is visible enough or the push budget is spent. Prints what "
+                    "each push did, or with --json the episode record (success, steps, "
+                    "actions, records, end, ...). The scene file is not changed.")
+    p.add_argument("scene", metavar="SCENE.json", help="scene file to search")
+    p.add_argument("--policy", type=_policy, default="dar", metavar="NAME",
+                   help="uniform, dar (the default) or der-N for any N >= 1 (der-1, der-2, "
+                        "der-3, ...; the lookahead's cost grows quickly with N)")
+    p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
+                   help="occupancy model: exact (pose enumeration; the default)")
+    p.add_argument("--fusion", choices=("min", "poses"), default="min",
+                   help="history fusion: the paper's pixel-wise min (default) or the exact "
+                        "pose-set intersection")
+    p.add_argument("--max-steps", type=_steps, default=10, metavar="N",
+                   help="push budget (default %(default)s)")
+    p.add_argument("--success", type=_threshold, default=0.9, metavar="F",
+                   help="visible fraction of the target that counts as found, in (0, 1] "
+                        "(default %(default)s)")
+    p.add_argument("--json", action="store_true", help="print the episode record as JSON")
+    p.set_defaults(func=_cmd_search)
     return parser
 
 
@@ -420,7 +690,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv:
         sys.stderr.write(parser.format_usage())
-        print("laxray: error: no command given; choose one of scene, render, push, demo "
+        print("laxray: error: no command given; choose one of scene, render, push, demo, "
+              "occupancy, search "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:
@@ -440,6 +711,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("laxray: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `laxray search ... --json | head`: the reader went away
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes
+        except (OSError, ValueError, io.UnsupportedOperation):
+            pass
+        return 1
     return EXIT_USAGE
 
 

@@ -317,5 +317,161 @@ def demo_figure(scene: Scene, obs: Observation, path: str | os.PathLike, *,
     return save_figure(fig, path, dpi=dpi)
 
 
-__all__ = ["DEMO_DPI", "DEMO_FIGSIZE", "demo_figure", "save_figure", "segmentation_colors",
-           "segmentation_image", "topdown"]
+# ---------------------------------------------------------------------------------------------
+# occupancy: the 1D distribution P along the bottom of an image, and the 2D p over the RGB image
+
+#: Size of :func:`occupancy_figure`'s picture: inches and dots per inch (1000 x 500 pixels).
+OCCUPANCY_FIGSIZE = (10.0, 5.0)
+OCCUPANCY_DPI = 100
+#: Share of the image height that the peak of a :func:`draw_P` curve reaches.
+P_STRIP_FRACTION = 0.25
+#: Colours of the 1D curves in the paper's figures: the previous step's ``P``, the current
+#: observation's, and their min-fusion.
+P_COLORS = {"previous": "#3c8cff", "current": "yellow", "min": "white"}
+
+
+def draw_P(ax: Axes, P: np.ndarray, height: int, color: str = P_COLORS["current"], *,  # noqa: N802, N803
+           scale: float | None = None, fraction: float = P_STRIP_FRACTION, fill: bool = True,
+           alpha: float = 0.45, linewidth: float = 1.5, label: str | None = None,
+           ) -> tuple:
+    """Draw a 1D distribution over image columns along the bottom edge of an image axis.
+
+    As in the paper's figures, ``P(x)`` is a curve rising from the image's bottom edge: column
+    ``u`` of the image is at ``x = u`` (pixel centres at integers), and the curve's height is
+    ``fraction * height`` pixels where ``P`` equals ``scale``. The axis limits are left as they
+    were, so the image keeps its frame.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        An axis showing an image (``imshow``, origin at the top).
+    P : numpy.ndarray
+        ``(width,)`` non-negative values, one per image column (need not sum to 1).
+    height : int
+        Image height in pixels; the curve stands on its bottom edge (``y = height - 0.5``).
+    color : str
+        Line and fill colour (:data:`P_COLORS` has the paper's: previous blue, current yellow,
+        min-fused white).
+    scale : float, optional
+        The value of ``P`` drawn at the full strip height; ``P.max()`` by default. Give curves
+        that are to be compared (previous, current, fused) the same scale.
+    fraction : float
+        Share of the image height the strip takes.
+    fill : bool
+        Fill the area under the curve (translucent) besides drawing the line.
+    alpha : float
+        Opacity of the fill.
+    linewidth : float
+        Width of the line.
+    label : str, optional
+        Legend label of the line.
+
+    Returns
+    -------
+    tuple
+        ``(line, fill)``: the :class:`~matplotlib.lines.Line2D` and the fill's
+        :class:`~matplotlib.collections.PolyCollection` (None without ``fill``), for an
+        animation to update or remove.
+    """
+    q = np.nan_to_num(np.asarray(P, dtype=float).ravel(), nan=0.0, posinf=0.0, neginf=0.0)
+    q = np.clip(q, 0.0, None)
+    if scale is None:
+        scale = float(q.max()) if q.size else 0.0
+    base = height - 0.5
+    top = q / scale * fraction * height if scale > 0 else np.zeros_like(q)
+    u = np.arange(q.size, dtype=float)
+    xlim, ylim = ax.get_xlim(), ax.get_ylim()
+    poly = None
+    if fill:
+        poly = ax.fill_between(u, base, base - top, color=color, alpha=alpha, linewidth=0,
+                               zorder=4)
+    (line,) = ax.plot(u, base - top, color=color, lw=linewidth, zorder=5, label=label)
+    ax.set_xlim(xlim)
+    ax.set_ylim(ylim)
+    return line, poly
+
+
+def occupancy_figure(obs: Observation, belief_or_p, P: np.ndarray | None,  # noqa: N803
+                     path: str | os.PathLike, *, title: str | None = None,
+                     dpi: float = OCCUPANCY_DPI) -> Path:
+    """Write a two-panel picture of the target occupancy of an observation.
+
+    Left, the depth image with the 1D distribution ``P(x)`` drawn along its bottom edge
+    (:func:`draw_P`, yellow), as in the paper's figures. Right, the 2D occupancy ``p(u, v)``
+    as a heat map over the RGB image (pixels where the target cannot be are left clear). Both
+    outline the target's visible pixels, if any.
+
+    Parameters
+    ----------
+    obs : Observation
+        The observation (with or without the ground truth).
+    belief_or_p : Belief or numpy.ndarray
+        A :class:`~laxray.perception.belief.Belief` (its fused ``p'_t`` is drawn) or a 2D
+        ``(h, w)`` occupancy ``p``.
+    P : numpy.ndarray or None
+        ``(w,)`` distribution over image columns; ``None`` derives it (the belief's
+        ``P_normalised``, or the normalised column sums of ``p``).
+    path : str or os.PathLike
+        Output image (PNG unless the suffix says otherwise), written atomically.
+    title : str, optional
+        Figure title; by default the entropy of ``P``.
+    dpi : float
+        Dots per inch; the picture is ``OCCUPANCY_FIGSIZE * dpi`` pixels (1000 x 500 at 100).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
+    from matplotlib import colormaps
+
+    from .perception.belief import column_distribution, entropy
+
+    if hasattr(belief_or_p, "fused"):
+        p = np.asarray(belief_or_p.fused, dtype=float)
+        if P is None:
+            P = belief_or_p.P_normalised  # noqa: N806
+    else:
+        p = np.asarray(belief_or_p, dtype=float)
+    h, w = obs.shape
+    if p.shape != (h, w):
+        raise ValueError(f"occupancy has shape {p.shape} but the image is {h} x {w} "
+                         "(height x width)")
+    if P is None:
+        P = column_distribution(p)  # noqa: N806
+    P = np.asarray(P, dtype=float)  # noqa: N806
+    if P.shape != (w,):
+        raise ValueError(f"P has {P.size} entries but the image is {w} pixels wide")
+
+    fig = _agg_figure(OCCUPANCY_FIGSIZE, dpi)
+    ax_depth, ax_p = fig.subplots(1, 2)
+
+    cmap = colormaps["viridis"].with_extremes(bad="white")
+    im = ax_depth.imshow(np.ma.masked_invalid(obs.depth), cmap=cmap, interpolation="nearest")
+    fig.colorbar(im, ax=ax_depth, label="depth along the optical axis (m)", shrink=0.85)
+    draw_P(ax_depth, P, h, P_COLORS["current"], label="P(x)")
+    ax_depth.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    ax_depth.set_title("depth, with P(x) along the bottom edge", fontsize=9)
+
+    ax_p.imshow(obs.rgb, interpolation="nearest")
+    heat = np.ma.masked_less_equal(p, 0.0)
+    vmax = float(p.max()) if p.size and p.max() > 0 else 1.0
+    hm = ax_p.imshow(heat, cmap=colormaps["inferno"], alpha=0.7, vmin=0.0, vmax=vmax,
+                     interpolation="nearest")
+    fig.colorbar(hm, ax=ax_p, label="occupancy p (share per pixel)", shrink=0.85)
+    ax_p.set_title("occupancy p(u, v) over the RGB image", fontsize=9)
+
+    for ax in (ax_depth, ax_p):
+        _outline(ax, obs.target_mask, colors=[_OUTLINE], linewidths=1.2)
+        ax.set_xlabel("u (px)")
+        ax.set_ylabel("v (px)")
+
+    if title is None:
+        title = f"target occupancy: entropy of P = {entropy(P):.3f} nats"
+    fig.suptitle(title)
+    return save_figure(fig, path, dpi=dpi)
+
+
+__all__ = ["DEMO_DPI", "DEMO_FIGSIZE", "OCCUPANCY_DPI", "OCCUPANCY_FIGSIZE", "P_COLORS",
+           "P_STRIP_FRACTION", "demo_figure", "draw_P", "occupancy_figure", "save_figure",
+           "segmentation_colors", "segmentation_image", "topdown"]
