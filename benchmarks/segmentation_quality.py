@@ -1,0 +1,105 @@
+"""Quality and speed of depth-discontinuity segmentation and colour target detection.
+
+Run from the repository root::
+
+    python benchmarks/segmentation_quality.py               # 50 scenes per occluder count
+    python benchmarks/segmentation_quality.py --scenes 200
+
+Scenes come from the paper's distribution (2, 4, 6, 8 occluders; the target may be visible),
+rendered at 256 x 256. Each scene is segmented from depth alone in four conditions: the
+default camera; a jittered camera (the paper's random camera positions); a jittered camera
+with depth noise of 1 mm at 1 m growing as depth squared (``noise=0.001``); and 2 % of the
+readings dropped (NaN). The score is the mean IoU over visible bodies (at least 20 pixels) of
+the best-matching region (:func:`laxray.perception.segment.segmentation_iou`), averaged over
+scenes. Target detection is the IoU of :func:`~laxray.perception.segment.detect_target` with
+the true visible target mask, over the scenes where at least 20 target pixels are visible.
+The project's aim: mean IoU >= 0.9.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+
+import numpy as np
+from speed_search import machine
+
+from laxray import generate_scene, render
+from laxray.perception.segment import detect_target, segment_depth, segmentation_iou
+
+CONDITIONS = ("default camera", "jittered camera", "jittered + noise", "2 % dropped")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print its table."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=50, help="scenes per count (default 50)")
+    ap.add_argument("--seed", type=int, default=90000, help="first scene seed")
+    args = ap.parse_args(argv)
+    print(f"machine: {machine()}")
+    print(f"command: python {shlex.join(sys.argv)}")
+    rng = np.random.default_rng(args.seed)
+    counts = (2, 4, 6, 8)
+    scores = {(c, k): [] for c in counts for k in CONDITIONS}
+    det: list[float] = []
+    false_pos = hidden = 0
+    times: list[float] = []
+    seed = args.seed
+    for c in counts:
+        for _ in range(args.scenes):
+            seed += 1
+            scene = generate_scene(c, seed, max_visible=1.0)
+            obs = render(scene)
+            t0 = time.perf_counter()
+            lab = segment_depth(obs.depth, obs.camera, obs.shelf)
+            times.append(time.perf_counter() - t0)
+            scores[(c, CONDITIONS[0])].append(segmentation_iou(lab, obs.segmentation)[0])
+
+            jit = render(scene, scene.camera.jittered(rng))
+            lab = segment_depth(jit.depth, jit.camera, jit.shelf)
+            scores[(c, CONDITIONS[1])].append(segmentation_iou(lab, jit.segmentation)[0])
+
+            z = jit.depth.astype(np.float64)
+            noisy = z + rng.normal(0.0, 0.001, z.shape) * z**2
+            lab = segment_depth(noisy, jit.camera, jit.shelf, noise=0.001)
+            scores[(c, CONDITIONS[2])].append(segmentation_iou(lab, jit.segmentation)[0])
+
+            holes = obs.depth.astype(np.float64)
+            holes[rng.random(holes.shape) < 0.02] = np.nan
+            lab = segment_depth(holes, obs.camera, obs.shelf)
+            scores[(c, CONDITIONS[3])].append(segmentation_iou(lab, obs.segmentation)[0])
+
+            mask, truth = detect_target(obs.rgb), obs.target_mask
+            if truth.sum() >= 20:
+                det.append(float((mask & truth).sum() / (mask | truth).sum()))
+            elif truth.sum() == 0:
+                hidden += 1
+                false_pos += bool(mask.any())
+
+    print()
+    print("mean IoU of depth segmentation over visible bodies (mean over scenes; worst scene)")
+    print()
+    print("| occluders | " + " | ".join(CONDITIONS) + " |")
+    print("|---" * (len(CONDITIONS) + 1) + "|")
+    for c in (*counts, "all"):
+        row = []
+        for k in CONDITIONS:
+            v = [x for cc in counts for x in scores[(cc, k)] if c == "all" or cc == c]
+            row.append(f"{np.nanmean(v):.3f} ({np.nanmin(v):.2f})")
+        print(f"| {c} | " + " | ".join(row) + " |")
+    print()
+    allv = [x for cc in counts for x in scores[(cc, CONDITIONS[0])]]
+    ok = np.nanmean(allv) >= 0.9
+    print(f"aim mean IoU >= 0.9 (default camera): {np.nanmean(allv):.3f} "
+          f"{'PASS' if ok else 'FAIL'}")
+    print(f"segment_depth time, 256 x 256, median: {1000 * np.median(times[1:]):.2f} ms")
+    print(f"target detection IoU (target >= 20 px visible, {len(det)} scenes): mean "
+          f"{np.mean(det):.3f}, worst {np.min(det):.3f}; false detections on {false_pos} of "
+          f"{hidden} scenes with the target hidden")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
