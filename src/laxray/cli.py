@@ -668,6 +668,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the episode record as JSON")
     p.set_defaults(func=_cmd_search)
+
+    from .bench.command import add_parser as add_benchmark
+
+    add_benchmark(sub)
     return parser
 
 
@@ -691,7 +695,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
-              "occupancy, search "
+              "occupancy, search, benchmark "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:

@@ -1,0 +1,109 @@
+"""The benchmark: the paper's Table I, in parallel, resumable, locally or on Ray."""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .report import Cell, cells, select, write_reports
+from .runner import (
+    PAPER_COUNTS,
+    PAPER_POLICIES,
+    PAPER_SCENES,
+    QUICK_SCENES,
+    EpisodeFailed,
+    Interrupted,
+    Task,
+    make_tasks,
+    pending,
+    ray_available,
+    run,
+    run_task,
+    scene_seed,
+)
+from .store import ResultStore
+
+__all__ = ["BenchmarkResult", "Cell", "EpisodeFailed", "Interrupted", "PAPER_COUNTS",
+           "PAPER_POLICIES", "PAPER_SCENES", "QUICK_SCENES", "ResultStore", "Task", "benchmark",
+           "make_tasks", "pending", "ray_available", "run", "run_task", "scene_seed"]
+
+
+@dataclass
+class BenchmarkResult:
+    """What :func:`benchmark` computed and wrote."""
+
+    table: dict[tuple[str, int], Cell]
+    markdown: str
+    computed: int
+    wall_time: float
+    folder: Path
+
+
+def benchmark(out: str | os.PathLike, policies: Sequence[str] = PAPER_POLICIES,
+              counts: Sequence[int] = PAPER_COUNTS, scenes: int = PAPER_SCENES, seed: int = 0,
+              perception: str = "exact", fusion: str = "min", max_steps: int = 10,
+              success_at: float = 0.9, workers: int | None = None, backend: str = "local",
+              address: str | None = None, progress: bool = True,
+              command: str = "") -> BenchmarkResult:
+    """Run (or resume) a benchmark into ``out`` and write its table, CSV and plot.
+
+    Parameters
+    ----------
+    out : str or os.PathLike
+        Result folder: ``episodes.jsonl``, ``summary.csv``, ``table.md``, ``plot.png``.
+    policies, counts, scenes, seed
+        What to run: every policy on ``scenes`` scenes per occluder count, scenes drawn from
+        ``seed``. ``"oracle"`` runs the reference planner that sees the scene.
+    perception, fusion, max_steps, success_at
+        Passed to :func:`laxray.search.search`.
+    workers : int, optional
+        Local processes (default: all cores); 1 runs in this process.
+    backend : {"local", "ray"}
+        Local process pool or Ray tasks (``address`` of an existing cluster, else a local Ray).
+    progress : bool
+        Show a progress bar with an ETA.
+    command : str
+        The command line, recorded in ``table.md``.
+    """
+    t0 = time.perf_counter()
+    store = ResultStore(out)
+    tasks = make_tasks(policies, counts, scenes, seed, perception, fusion, max_steps,
+                       success_at)
+    todo = pending(tasks, store)
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), unit="episode",
+                   desc="benchmark", dynamic_ncols=True)
+
+    def tick(rec: dict) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{rec['policy']} {rec['occluders']} occ.", refresh=False)
+
+    workers = workers or os.cpu_count() or 1
+    try:
+        computed = run(tasks, store, workers, backend, address, tick)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    recs = select(store.records(), tasks)
+    table = cells(recs, policies, counts)
+    header = "\n".join([
+        f"# Benchmark: {scenes} scenes per occluder count, root seed {seed}",
+        "",
+        f"- command: `{command}`" if command else "- command: (Python API)",
+        f"- perception: {perception}, fusion: {fusion}, success: >= {success_at:.0%} visible "
+        f"within {max_steps} pushes",
+        f"- machine: {platform.node()} ({os.cpu_count()} cores), backend {backend}, "
+        f"{workers} workers",
+        f"- this invocation computed {computed} of {len(tasks)} episodes in {wall:.0f} s",
+    ])
+    md = write_reports(Path(out), table, policies, counts, header)
+    return BenchmarkResult(table, md, computed, wall, Path(out))

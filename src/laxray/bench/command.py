@@ -1,0 +1,140 @@
+"""The ``laxray benchmark`` command (registered by :mod:`laxray.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import tempfile
+from pathlib import Path
+
+from .runner import PAPER_COUNTS, PAPER_POLICIES, PAPER_SCENES, QUICK_SCENES
+
+DEFAULT_OUT = "laxray-bench"
+MAX_COUNT = 20
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"occluder count must be an integer, got {text!r}") \
+            from None
+    if not 1 <= n <= MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"occluder count must be between 1 and {MAX_COUNT}, "
+                                         f"got {n}")
+    return n
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {n}")
+    return n
+
+
+def _bench_policy(text: str) -> str:
+    if text.lower() == "oracle":
+        return "oracle"
+    from ..cli import _policy
+
+    return _policy(text)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``benchmark`` to the ``laxray`` subcommands."""
+    from ..cli import _perception, _seed
+
+    p = sub.add_parser(
+        "benchmark", help="reproduce the paper's Table I (resumable, parallel)",
+        description="Run every policy on the same seeded scenes (the paper's protocol by "
+                    "default: 2, 4, 6, 8 occluders, 200 scenes each, success when 90 %% of "
+                    "the target is visible within 10 pushes) and print Table I. Episodes are "
+                    "appended to OUT/episodes.jsonl as they finish: an interrupted run keeps "
+                    "them, and the same command computes only what is missing. Also writes "
+                    "OUT/summary.csv, OUT/table.md and OUT/plot.png.")
+    p.add_argument("--counts", type=_count, nargs="+", default=list(PAPER_COUNTS),
+                   metavar="N", help="occluder counts, 1-20 (default 2 4 6 8)")
+    p.add_argument("--scenes", type=_positive_int, default=None, metavar="N",
+                   help=f"scenes per count (default {PAPER_SCENES}; {QUICK_SCENES} with "
+                        "--quick)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"{QUICK_SCENES} scenes per count: a few minutes on 2 cores")
+    p.add_argument("--policies", type=_bench_policy, nargs="+",
+                   default=list(PAPER_POLICIES) + ["oracle"], metavar="NAME",
+                   help="policies to compare (default: uniform dar der-1 der-2 der-3, and "
+                        "oracle, the reference planner that sees the true scene)")
+    p.add_argument("--seed", type=_seed, default=0, help="root seed of the scenes (default 0)")
+    p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
+                   help="occupancy model: exact (default)")
+    p.add_argument("--fusion", choices=("min", "poses"), default="min",
+                   help="history fusion (default: the paper's min)")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
+                   help=f"result folder (default {DEFAULT_OUT})")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="local worker processes (default: one per core)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local process pool (default) or Ray tasks")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster address (with --backend ray; default: start a local Ray)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_benchmark)
+    return p
+
+
+def _check_out(folder: Path) -> None:
+    from ..cli import CLIError
+
+    probe_dir = folder
+    while not probe_dir.exists():
+        probe_dir = probe_dir.parent
+    if not probe_dir.is_dir():
+        raise CLIError(f"--out: {probe_dir} is not a folder")
+    if folder.exists() and not folder.is_dir():
+        raise CLIError(f"--out: {folder} is not a folder")
+    try:
+        fd, probe = tempfile.mkstemp(dir=probe_dir, prefix=".laxray-probe.", suffix=".tmp")
+    except OSError as exc:
+        raise CLIError(f"--out: cannot write to {probe_dir}: {exc.strerror or exc}") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    """Run the benchmark and print its table."""
+    from ..cli import CLIError
+    from . import EpisodeFailed, Interrupted, benchmark, ray_available
+
+    if args.backend == "ray" and not ray_available():
+        raise CLIError("--backend ray needs Ray: pip install 'laxray[ray]'")
+    if args.address and args.backend != "ray":
+        raise CLIError("--address is for --backend ray")
+    if args.quick and args.scenes is not None:
+        raise CLIError("give either --quick or --scenes")
+    scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
+    folder = Path(args.out)
+    _check_out(folder)
+    policies = list(dict.fromkeys(args.policies))
+    counts = list(dict.fromkeys(args.counts))
+    command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["benchmark"] else \
+        "laxray benchmark"
+    try:
+        res = benchmark(folder, policies, counts, scenes, args.seed, args.perception,
+                        args.fusion, workers=args.workers, backend=args.backend,
+                        address=args.address, progress=not args.no_progress, command=command)
+    except Interrupted as exc:
+        print(f"laxray: interrupted; {exc.args[0] if exc.args else 0} new episodes kept in "
+              f"{folder / 'episodes.jsonl'}; run the same command to resume", file=sys.stderr)
+        return 130
+    except EpisodeFailed as exc:
+        print(f"laxray: error: {exc}\n{exc.computed} new episodes kept in "
+              f"{folder / 'episodes.jsonl'}; run the same command to resume", file=sys.stderr)
+        return 1
+    print(res.markdown)
+    print(f"computed {res.computed} episodes in {res.wall_time:.0f} s; results in {folder}/ "
+          "(episodes.jsonl, summary.csv, table.md, plot.png)")
+    return 0

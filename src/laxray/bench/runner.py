@@ -1,0 +1,236 @@
+"""Benchmark tasks and their execution: serial, a local process pool, or Ray.
+
+A task is one (policy, occluder count, scene index) under a root seed; its scene comes from a
+seed derived from those three numbers, so the same command gives the same scenes anywhere.
+Results go to the :class:`~laxray.bench.store.ResultStore` as each episode finishes, from the
+process that drives the run (workers never write), so a run can be stopped at any moment and
+resumed by the same command.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from .store import ResultStore, episode_key
+
+PAPER_POLICIES = ("uniform", "dar", "der-1", "der-2", "der-3")
+PAPER_COUNTS = (2, 4, 6, 8)
+PAPER_SCENES = 200
+QUICK_SCENES = 25
+
+
+@dataclass(frozen=True)
+class Task:
+    """One episode to run."""
+
+    policy: str
+    perception: str
+    fusion: str
+    occluders: int
+    index: int
+    scene_seed: int
+    root_seed: int
+    max_steps: int = 10
+    success_at: float = 0.9
+
+    @property
+    def key(self) -> str:
+        """The store key of this episode."""
+        return episode_key(asdict(self))
+
+
+def scene_seed(root: int, occluders: int, index: int) -> int:
+    """The generator seed of scene ``index`` with ``occluders`` under ``root``."""
+    ss = np.random.SeedSequence([int(root), int(occluders), int(index)])
+    return int(ss.generate_state(1, np.uint32)[0])
+
+
+def make_tasks(policies: Sequence[str], counts: Sequence[int], scenes: int, seed: int,
+               perception: str = "exact", fusion: str = "min", max_steps: int = 10,
+               success_at: float = 0.9) -> list[Task]:
+    """Every (policy, count, index) task, scene index first so partial runs stay balanced."""
+    return [Task(p, perception if p != "oracle" else "ground-truth", fusion, c, i,
+                 scene_seed(seed, c, i), seed, max_steps, success_at)
+            for i in range(scenes) for c in counts for p in policies]
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Generate the task's scene, run the episode, return its record (JSON-friendly)."""
+    from ..oracle import ORACLE_NAME, oracle_search
+    from ..search import search
+    from ..sim.generate import generate_scene
+
+    t0 = time.perf_counter()
+    scene = generate_scene(task.occluders, task.scene_seed)
+    if task.policy == ORACLE_NAME:
+        ep = oracle_search(scene, task.max_steps, task.success_at)
+    else:
+        ep = search(scene, task.policy, task.perception, task.max_steps, task.success_at,
+                    task.fusion)
+    rec = asdict(task)
+    rec.update(
+        success=bool(ep.success), steps=int(ep.steps), end=ep.end, actions=ep.actions,
+        visible=[r.visible_fraction for r in ep.records],
+        entropy=[None if r.entropy != r.entropy else r.entropy for r in ep.records],
+        moved=[r.moved for r in ep.records], stopped_by=[r.stopped_by for r in ep.records],
+        decision_times=ep.decision_times, initial_visible=ep.initial_visible,
+        wall_time=time.perf_counter() - t0, host=platform.node(), pid=os.getpid(),
+    )
+    return rec
+
+
+class Interrupted(Exception):
+    """The run was stopped; what finished is in the store."""
+
+
+class EpisodeFailed(Exception):
+    """An episode raised (in this process or a worker); every finished episode is stored.
+
+    Attributes
+    ----------
+    task : Task
+        The episode that failed.
+    computed : int
+        Episodes stored by this run before the failure.
+    """
+
+    def __init__(self, task: Task, error: BaseException, computed: int) -> None:
+        super().__init__(f"episode {task.policy}, {task.occluders} occluders, scene "
+                         f"{task.index} (seed {task.scene_seed}) failed: "
+                         f"{type(error).__name__}: {error}")
+        self.task = task
+        self.computed = computed
+
+
+def pending(tasks: Iterable[Task], store: ResultStore) -> list[Task]:
+    """The tasks whose episodes the store does not hold yet."""
+    done = store.done()
+    return [t for t in tasks if t.key not in done]
+
+
+def run(tasks: Sequence[Task], store: ResultStore, workers: int = 1, backend: str = "local",
+        address: str | None = None,
+        progress: Callable[[dict[str, Any]], None] | None = None) -> int:
+    """Run ``tasks`` not yet in ``store``, appending each record as it finishes.
+
+    Returns the number of episodes computed. Raises :class:`Interrupted` on Ctrl-C (after
+    stopping the workers) and :class:`EpisodeFailed` when an episode raises or its worker
+    dies; either way every finished episode has been stored.
+    """
+    todo = pending(tasks, store)
+    if not todo:
+        return 0
+    if backend == "ray":
+        return _run_ray(todo, store, address, progress)
+    if backend != "local":
+        raise ValueError(f"unknown backend {backend!r} (use local or ray)")
+    if workers <= 1:
+        n = 0
+        try:
+            for t in todo:
+                try:
+                    rec = run_task(t)
+                except Exception as exc:
+                    raise EpisodeFailed(t, exc, n) from exc
+                store.append(rec)
+                n += 1
+                if progress:
+                    progress(rec)
+        except KeyboardInterrupt:
+            raise Interrupted(n) from None
+        return n
+    return _run_pool(todo, store, workers, progress)
+
+
+def _run_pool(todo: list[Task], store: ResultStore, workers: int,
+              progress: Callable[[dict[str, Any]], None] | None) -> int:
+    n = 0
+    ex = ProcessPoolExecutor(max_workers=workers)
+    try:
+        queue = list(reversed(todo))
+        running: dict = {}
+        # keep a few tasks per worker in flight, so a stop loses little queued work
+        while queue or running:
+            while queue and len(running) < 2 * workers:
+                t = queue.pop()
+                running[ex.submit(run_task, t)] = t
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            failed = None
+            for f in finished:
+                t = running.pop(f)
+                try:
+                    rec = f.result()
+                except Exception as exc:  # the episode raised, or its worker process died
+                    failed = failed or (t, exc)
+                    continue
+                store.append(rec)
+                n += 1
+                if progress:
+                    progress(rec)
+            if failed:
+                raise EpisodeFailed(failed[0], failed[1], n) from failed[1]
+    except KeyboardInterrupt:
+        ex.shutdown(wait=False, cancel_futures=True)
+        _kill_workers(ex)
+        raise Interrupted(n) from None
+    except BaseException:
+        ex.shutdown(wait=False, cancel_futures=True)
+        _kill_workers(ex)
+        raise
+    ex.shutdown(wait=True)
+    return n
+
+
+def _kill_workers(ex: ProcessPoolExecutor) -> None:
+    for p in list(getattr(ex, "_processes", {}).values()):
+        try:
+            p.terminate()
+        except Exception:  # noqa: BLE001 - best effort on the way out
+            pass
+
+
+def ray_available() -> bool:
+    """Whether the optional ``ray`` package can be imported."""
+    import importlib.util
+
+    return importlib.util.find_spec("ray") is not None
+
+
+def _run_ray(todo: list[Task], store: ResultStore, address: str | None,
+             progress: Callable[[dict[str, Any]], None] | None) -> int:
+    import ray  # the optional extra: imported only when asked for
+
+    if not ray.is_initialized():
+        ray.init(address=address, ignore_reinit_error=True, include_dashboard=False,
+                 log_to_driver=False, configure_logging=False)
+    remote = ray.remote(run_task)
+    by_ref = {remote.remote(t): t for t in todo}
+    refs = list(by_ref)
+    n = 0
+    try:
+        while refs:
+            ready, refs = ray.wait(refs, num_returns=1)
+            for r in ready:
+                try:
+                    rec = ray.get(r)
+                except Exception as exc:  # RayTaskError, a lost worker or node
+                    for rest in refs:
+                        ray.cancel(rest, force=True)
+                    raise EpisodeFailed(by_ref[r], exc, n) from exc
+                store.append(rec)
+                n += 1
+                if progress:
+                    progress(rec)
+    except KeyboardInterrupt:
+        for r in refs:
+            ray.cancel(r, force=True)
+        raise Interrupted(n) from None
+    return n

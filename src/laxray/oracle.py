@@ -1,0 +1,118 @@
+"""ORACLE: a reference planner that sees the true scene. Not a policy; an upper bound.
+
+Breadth-first search over push sequences in FOSS itself: from the true scene, every occluder
+pushed left or right, as far as it goes (until a wall, the target or a chain against a wall
+stops it) or by ``short`` metres, with the blade placed by the simulator. The first sequence
+that makes the target at least ``success`` visible is a shortest one among these pushes. The
+search stops at ``max_depth`` pushes or after ``budget`` simulated pushes; the episode then
+counts as not found. Within those limits no policy restricted to the same pushes can need
+fewer; a policy with other pushes (other distances or start points) could, rarely, do better.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from .render import visible_fraction
+from .scene import Scene
+from .search import Episode, StepRecord
+from .sim.physics import Blade, push
+
+ORACLE_NAME = "oracle"
+
+
+@dataclass(frozen=True)
+class OraclePush:
+    """One push of the oracle's plan."""
+
+    body: int
+    direction: str
+    distance: float
+
+
+def _key(scene: Scene) -> tuple:
+    return tuple((round(b.position[0], 3), round(b.position[1], 3)) for b in scene.bodies)
+
+
+def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 20000,
+         short: float = 0.1, blade: Blade | None = None) -> list[OraclePush] | None:
+    """The shortest push sequence found that reveals the target, or None.
+
+    Parameters
+    ----------
+    scene : Scene
+        The true scene.
+    success : float
+        Visible fraction to reach.
+    max_depth : int
+        Longest sequence searched.
+    budget : int
+        Pushes simulated at most.
+    short : float
+        The shorter of the two push distances tried.
+    blade : Blade, optional
+    """
+    blade = blade or Blade()
+    if visible_fraction(scene) >= success:
+        return []
+    frontier: list[tuple[Scene, list[OraclePush]]] = [(scene, [])]
+    seen = {_key(scene)}
+    spent = 0
+    for _ in range(max_depth):
+        nxt = []
+        for state, path in frontier:
+            for body in state.occluders:
+                for direction in ("left", "right"):
+                    for dist in (1.0, short):
+                        if spent >= budget:
+                            return None
+                        spent += 1
+                        new, r = push(state, body.id, direction, dist, blade=blade)
+                        if r.refused or not r.moved:
+                            continue
+                        k = _key(new)
+                        if k in seen:
+                            continue
+                        seen.add(k)
+                        step = path + [OraclePush(body.id, direction, dist)]
+                        if visible_fraction(new) >= success:
+                            return step
+                        nxt.append((new, step))
+        frontier = nxt
+        if not frontier:
+            return None
+    return None
+
+
+def oracle_search(scene: Scene, max_steps: int = 10, success: float = 0.9,
+                  max_depth: int = 4, budget: int = 20000,
+                  blade: Blade | None = None) -> Episode:
+    """Run the oracle's plan as an episode record (policy name ``"oracle"``).
+
+    The planning time is reported as the first step's decision time.
+    """
+    blade = blade or Blade()
+    t0 = time.perf_counter()
+    steps = plan(scene, success, min(max_depth, max_steps), budget, blade=blade)
+    dt = time.perf_counter() - t0
+    vf0 = visible_fraction(scene)
+    ep = Episode(False, 0, [], [], "budget", vf0, float("nan"), ORACLE_NAME, "ground truth")
+    if steps is None:
+        ep.end = "not-found"
+        ep.meta["planning_time"] = dt
+        return ep
+    s = scene
+    for i, p in enumerate(steps):
+        s, r = push(s, p.body, p.direction, p.distance, blade=blade)
+        vf = visible_fraction(s)
+        act = {"body": p.body, "direction": p.direction, "distance": p.distance,
+               "start": list(r.start)}
+        ep.actions.append(act)
+        ep.records.append(StepRecord(act, r.distance, list(r.moved), r.stopped_by, vf,
+                                     float("nan"), dt if i == 0 else 0.0))
+        ep.steps += 1
+    ep.success = visible_fraction(s) >= success
+    ep.end = "revealed" if ep.success else "budget"
+    ep.meta["planning_time"] = dt
+    return ep
