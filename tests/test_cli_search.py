@@ -122,7 +122,7 @@ def test_search_json(work: Path, capsys: pytest.CaptureFixture) -> None:
     assert isinstance(record["success"], bool)
     assert record["steps"] == len(record["actions"]) == len(record["records"])
     assert record["steps"] <= 4
-    assert record["policy"] == "dar" and record["perception"] == "exact"
+    assert record["policy"] == "reveal" and record["perception"] == "exact"  # the default
     for a in record["actions"]:
         assert a["direction"] in ("left", "right") and a["distance"] > 0
     assert files(work) == {"scene.json"}  # the scene is searched, not changed
@@ -131,7 +131,7 @@ def test_search_json(work: Path, capsys: pytest.CaptureFixture) -> None:
 def test_search_summary(work: Path, capsys: pytest.CaptureFixture) -> None:
     assert main(["search", str(work / "scene.json")]) == 0
     text = capsys.readouterr().out
-    assert "policy dar" in text and "start:" in text
+    assert "policy reveal" in text and "start:" in text
     assert "success: yes" in text
     assert "step 1: body " in text
     for word in ("moved", "visible", "entropy", "decided in"):

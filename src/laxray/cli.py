@@ -155,13 +155,13 @@ def _policy(text: str) -> str:
     from .policy.base import make_policy
 
     try:
-        make_policy(text)
+        policy = make_policy(text)
     except ValueError as exc:
         if str(exc).startswith("unknown policy"):
             raise argparse.ArgumentTypeError(
                 f"unknown policy {text!r} (known: {_known_policies()})") from None
         raise argparse.ArgumentTypeError(f"policy {text!r}: {exc}") from None
-    return text.lower()
+    return policy.name  # "default" is recorded as the policy it stands for
 
 
 def _perception(text: str) -> str:
@@ -653,9 +653,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "each push did, or with --json the episode record (success, steps, "
                     "actions, records, end, ...). The scene file is not changed.")
     p.add_argument("scene", metavar="SCENE.json", help="scene file to search")
-    p.add_argument("--policy", type=_policy, default="dar", metavar="NAME",
-                   help="uniform, dar (the default) or der-N for any N >= 1 (der-1, der-2, "
-                        "der-3, ...; the lookahead's cost grows quickly with N)")
+    p.add_argument("--policy", type=_policy, default="default", metavar="NAME",
+                   help="default (the best policy here: reveal), reveal or reveal-N (its "
+                        "lookahead N >= 1), or the paper's uniform, dar, der-N for any N >= 1 "
+                        "(der-1, der-2, der-3, ...; the lookahead's cost grows quickly with N)")
     p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
                    help="occupancy model: exact (pose enumeration; the default)")
     p.add_argument("--fusion", choices=("min", "poses"), default="min",

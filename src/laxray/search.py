@@ -89,7 +89,7 @@ def make_perception(perception: str | Perception = "exact", fusion: str = "min")
     raise ValueError(f"unknown perception {perception!r} (known: {', '.join(PERCEPTIONS)})")
 
 
-def search(scene: Scene, policy: str | Policy = "dar", perception: str | Perception = "exact",
+def search(scene: Scene, policy: str | Policy = "default", perception: str | Perception = "exact",
            max_steps: int = 10, success: float = 0.9, fusion: str = "min",
            blade: Blade | None = None) -> Episode:
     """Search for the target by pushing occluders.
@@ -99,7 +99,8 @@ def search(scene: Scene, policy: str | Policy = "dar", perception: str | Percept
     scene : Scene
         Ground truth; only the simulator and the scorer read it.
     policy : str or Policy
-        ``uniform``, ``dar``, ``der-1``, ``der-2``, ``der-3`` (any ``der-<n>``) or an object.
+        ``default`` (the best policy here, ``reveal``), ``reveal-<n>``, the paper's
+        ``uniform``, ``dar``, ``der-1``, ``der-2``, ``der-3`` (any ``der-<n>``), or an object.
     perception : str or Perception
         ``"exact"`` (pose enumeration) or a perception object.
     max_steps : int

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from .report import Cell, cells, select, write_reports
 from .runner import (
+    DEFAULT_POLICIES,
     PAPER_COUNTS,
     PAPER_POLICIES,
     PAPER_SCENES,
@@ -27,9 +28,10 @@ from .runner import (
 )
 from .store import ResultStore
 
-__all__ = ["BenchmarkResult", "Cell", "EpisodeFailed", "Interrupted", "PAPER_COUNTS",
-           "PAPER_POLICIES", "PAPER_SCENES", "QUICK_SCENES", "ResultStore", "Task", "benchmark",
-           "make_tasks", "pending", "ray_available", "run", "run_task", "scene_seed"]
+__all__ = ["BenchmarkResult", "Cell", "DEFAULT_POLICIES", "EpisodeFailed", "Interrupted",
+           "PAPER_COUNTS", "PAPER_POLICIES", "PAPER_SCENES", "QUICK_SCENES", "ResultStore",
+           "Task", "benchmark", "make_tasks", "pending", "ray_available", "run", "run_task",
+           "scene_seed"]
 
 
 @dataclass
@@ -43,7 +45,7 @@ class BenchmarkResult:
     folder: Path
 
 
-def benchmark(out: str | os.PathLike, policies: Sequence[str] = PAPER_POLICIES,
+def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES,
               counts: Sequence[int] = PAPER_COUNTS, scenes: int = PAPER_SCENES, seed: int = 0,
               perception: str = "exact", fusion: str = "min", max_steps: int = 10,
               success_at: float = 0.9, workers: int | None = None, backend: str = "local",

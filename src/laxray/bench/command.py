@@ -9,7 +9,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .runner import PAPER_COUNTS, PAPER_POLICIES, PAPER_SCENES, QUICK_SCENES
+from .runner import DEFAULT_POLICIES, PAPER_COUNTS, PAPER_SCENES, QUICK_SCENES
 
 DEFAULT_OUT = "laxray-bench"
 MAX_COUNT = 20
@@ -65,8 +65,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true",
                    help=f"{QUICK_SCENES} scenes per count: a few minutes on 2 cores")
     p.add_argument("--policies", type=_bench_policy, nargs="+",
-                   default=list(PAPER_POLICIES) + ["oracle"], metavar="NAME",
-                   help="policies to compare (default: uniform dar der-1 der-2 der-3, and "
+                   default=list(DEFAULT_POLICIES), metavar="NAME",
+                   help="policies to compare (default: the paper's uniform dar der-1 der-2 "
+                        "der-3, then reveal, the best policy here (also called default), and "
                         "oracle, the reference planner that sees the true scene)")
     p.add_argument("--seed", type=_seed, default=0, help="root seed of the scenes (default 0)")
     p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",

@@ -64,6 +64,9 @@ class Action:
     approach : float
         Blade travel before it meets the body (the clearance it starts at); the body is
         expected to move ``distance - approach``.
+    group : tuple of int
+        Further labels the push is planned to carry along (bodies touching the pushed one in
+        the direction of the push); empty for a push of one body.
     """
 
     label: int
@@ -71,6 +74,7 @@ class Action:
     distance: float
     start: tuple[float, float]
     approach: float = 0.0
+    group: tuple[int, ...] = ()
 
     @property
     def body_shift(self) -> float:
@@ -84,9 +88,12 @@ class Action:
 
     def to_dict(self) -> dict:
         """JSON-friendly form."""
-        return {"label": int(self.label), "direction": self.direction,
-                "distance": float(self.distance), "start": [float(v) for v in self.start],
-                "approach": float(self.approach)}
+        out = {"label": int(self.label), "direction": self.direction,
+               "distance": float(self.distance), "start": [float(v) for v in self.start],
+               "approach": float(self.approach)}
+        if self.group:
+            out["group"] = [int(g) for g in self.group]
+        return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,6 +251,14 @@ def candidates(obs: Observation, blade: BladeSpec = BladeSpec(), insertion: floa
 
 @nb.njit(cache=True)
 def _move_pixels(depth, seg, label, pixels, pts, shift, bg, w2c, fx, fy, cx, cy):
+    labels = np.full(pixels.shape[0], label, dtype=np.int32)
+    return _move_group(depth, seg, labels, pixels, pts, shift, bg, w2c, fx, fy, cx, cy)
+
+
+@nb.njit(cache=True)
+def _move_group(depth, seg, labels, pixels, pts, shift, bg, w2c, fx, fy, cx, cy):
+    """Every given pixel cleared to the empty shelf, then its point moved by ``shift`` along x
+    and splatted back (nearest surface wins); ``labels`` per pixel."""
     height, width = depth.shape
     nd = depth.copy()
     ns = seg.copy()
@@ -254,6 +269,7 @@ def _move_pixels(depth, seg, label, pixels, pts, shift, bg, w2c, fx, fy, cx, cy)
         nd[v, u] = bg[v, u]
         ns[v, u] = 0
     for i in range(pixels.shape[0]):
+        label = labels[i]
         px = pts[i, 0] + shift
         py = pts[i, 1]
         pz = pts[i, 2]
@@ -280,15 +296,40 @@ def predict(obs: Observation, action: Action, view: BodyView | None = None) -> O
 
     The target mask loses the pixels the moved body would cover.
     """
+    if action.group:
+        return predict_group(obs, action)
     if view is None:
         view = next((v for v in body_views(obs) if v.label == action.label), None)
         if view is None:
             raise ValueError(f"no visible body with label {action.label}")
-    bg_depth = background(obs.camera, obs.shelf)[0]
     depth, seg = _move_pixels(obs.depth, obs.segmentation, np.int32(action.label), view.pixels,
-                              view.points, action.body_shift,
-                              bg_depth.astype(np.float32),
+                              view.points, action.body_shift, _background32(obs),
                               np.ascontiguousarray(obs.camera.world_to_camera), obs.camera.fx,
                               obs.camera.fy, obs.camera.cx, obs.camera.cy)
     mask = obs.target_mask & (seg != action.label)
+    return replace(obs, depth=depth, segmentation=seg, target_mask=mask, amodal_mask=None)
+
+
+def _background32(obs: Observation) -> np.ndarray:
+    return background(obs.camera, obs.shelf)[0].astype(np.float32)
+
+
+def predict_group(obs: Observation, action: Action,
+                  views: dict[int, BodyView] | None = None) -> Observation:
+    """:func:`predict` for a push that carries ``action.group`` along with its body."""
+    if views is None:
+        views = {v.label: v for v in body_views(obs)}
+    members = [action.label, *action.group]
+    missing = [m for m in members if m not in views]
+    if missing:
+        raise ValueError(f"no visible body with label {missing[0]}")
+    pixels = np.concatenate([views[m].pixels for m in members])
+    pts = np.concatenate([views[m].points for m in members])
+    labels = np.concatenate([np.full(len(views[m].pixels), m, dtype=np.int32)
+                             for m in members])
+    depth, seg = _move_group(obs.depth, obs.segmentation, labels, pixels, pts,
+                             action.body_shift, _background32(obs),
+                             np.ascontiguousarray(obs.camera.world_to_camera), obs.camera.fx,
+                             obs.camera.fy, obs.camera.cx, obs.camera.cy)
+    mask = obs.target_mask & ~np.isin(seg, members)
     return replace(obs, depth=depth, segmentation=seg, target_mask=mask, amodal_mask=None)

@@ -42,7 +42,7 @@ class Policy:
             self.reset(getattr(self, "perception", None))
         views = body_views(obs)
         self._learn(views)
-        actions = [a for a in candidates(obs, views=views) if not self._is_blocked(a)]
+        actions = [a for a in self.options(obs, views) if not self._is_blocked(a)]
         if not actions:
             return None
         action = self.choose(obs, belief, actions, views)
@@ -50,6 +50,10 @@ class Policy:
             v = next(v for v in views if v.label == action.label)
             self._last = (action, v.x_min, v.x_max)
         return action
+
+    def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
+        """The pushes this policy considers: the paper's candidates (override to widen)."""
+        return candidates(obs, views=views)
 
     def choose(self, obs: Observation, belief: Belief, actions: list[Action],
                views: list[BodyView]) -> Action | None:
@@ -96,18 +100,25 @@ def register(name: str) -> Callable[[Callable[..., Policy]], Callable[..., Polic
 
 def available() -> list[str]:
     """Names of the registered policies (patterns shown as their examples)."""
-    from . import dar, der, uniform  # noqa: F401 - registration side effect
+    from . import dar, der, reveal, uniform  # noqa: F401 - registration side effect
 
-    return sorted(_REGISTRY) + [p.pattern.strip("^$") for p, _ in _PATTERNS]
+    return ["default"] + sorted(_REGISTRY) + [p.pattern.strip("^$") for p, _ in _PATTERNS]
+
+
+#: The policy ``"default"`` names: the best this toolkit has (see docs/results.md).
+DEFAULT_POLICY = "reveal"
 
 
 def make_policy(name: str | Policy, **kwargs: Any) -> Policy:
-    """A policy by name (``uniform``, ``dar``, ``der-1``, ``der-2``, ``der-3``, ``der-<n>``)."""
+    """A policy by name: ``uniform``, ``dar``, ``der-<n>`` (the paper's ``der-1``, ``der-2``,
+    ``der-3``), ``reveal``, ``reveal-<n>``, or ``default`` (:data:`DEFAULT_POLICY`)."""
     if isinstance(name, Policy):
         return name
-    from . import dar, der, uniform  # noqa: F401 - registration side effect
+    from . import dar, der, reveal, uniform  # noqa: F401 - registration side effect
 
     key = str(name).lower()
+    if key == "default":
+        key = DEFAULT_POLICY
     if key in _REGISTRY:
         return _REGISTRY[key](**kwargs)
     for pattern, factory in _PATTERNS:

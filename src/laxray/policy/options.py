@@ -1,0 +1,146 @@
+"""A wider set of pushes than the paper's: chains of touching bodies, and shorter pushes.
+
+The paper's candidates (:func:`laxray.policy.actions.candidates`) push one body until the depth
+image says it would touch something. On a crowded shelf that often leaves no push at all: every
+visible body has a neighbour within a centimetre on the side it could go. A blade pushing one
+body of a row pushes the row, so here a body whose nearest seen obstacle ahead is another
+body within ``touch`` is pushed *together with* that body (and the next one, up to
+``max_group`` bodies), as far as the last one can go. Each push is also offered at shorter
+distances (``fractions`` of the longest), which can uncover a gap without covering another,
+and where a body in front blocks the blade's way in to the usual depth, the blade goes in
+less deep.
+
+Everything is computed from the observation (seen points of each segmented body, the target's
+visible pixels, the shelf's size); nothing reads the scene.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..observation import Observation
+from .actions import DIRECTIONS, Action, BladeSpec, BodyView, body_views, world_points
+
+
+def _seen_points(obs: Observation, views: list[BodyView]) -> tuple[np.ndarray, np.ndarray]:
+    """Every seen object point and its owner label (-1 for the target)."""
+    pts = [v.points for v in views]
+    owner = [np.full(len(v.points), v.label) for v in views]
+    if obs.target_mask.any():
+        tp = world_points(obs)[obs.target_mask.ravel()]
+        tp = tp[np.isfinite(tp).all(axis=1)]
+        pts.append(tp)
+        owner.append(np.full(len(tp), -1))
+    return np.concatenate(pts), np.concatenate(owner)
+
+
+def _nearest_ahead(pts: np.ndarray, owner: np.ndarray, v: BodyView, direction: str,
+                   exclude: set[int], clearance: float) -> tuple[float, int]:
+    """Free distance ahead of ``v`` in its depth band, and who stops it (0: the wall)."""
+    yf = v.y_front
+    y_back = yf + max(v.width, 0.02)
+    band = (pts[:, 1] > yf - clearance) & (pts[:, 1] < y_back + clearance)
+    band &= ~np.isin(owner, list(exclude))
+    if direction == "right":
+        ahead = band & (pts[:, 0] > v.x_max - 1e-3)
+        if not ahead.any():
+            return math.inf, 0
+        k = int(np.argmin(np.where(ahead, pts[:, 0], np.inf)))
+        return float(pts[k, 0] - v.x_max), int(owner[k])
+    ahead = band & (pts[:, 0] < v.x_min + 1e-3)
+    if not ahead.any():
+        return math.inf, 0
+    k = int(np.argmax(np.where(ahead, pts[:, 0], -np.inf)))
+    return float(v.x_min - pts[k, 0]), int(owner[k])
+
+
+def push_options(obs: Observation, views: list[BodyView] | None = None,
+                 blade: BladeSpec | None = None, insertions: tuple[float, ...] = (0.5, 0.2),
+                 clearance: float = 0.005, min_distance: float = 0.01,
+                 max_distance: float = 0.3, touch: float = 0.02, max_group: int = 3,
+                 fractions: tuple[float, ...] = (1.0, 0.5)) -> list[Action]:
+    """Every feasible push of a visible body, alone or with the bodies it touches.
+
+    Parameters
+    ----------
+    obs : Observation
+        With a segmentation.
+    blade : BladeSpec, optional
+        Blade geometry (default :class:`~laxray.policy.actions.BladeSpec`).
+    clearance, min_distance, max_distance
+        As :func:`laxray.policy.actions.candidates`.
+    insertions : tuple of float
+        Blade tip depths behind the body's front, as multiples of its visible width, tried in
+        order: the first whose way in from the front is clear of every seen point is used
+        (a shallower insertion gets past a body standing in front of the edge).
+    touch : float
+        A body whose nearest seen obstacle ahead is another body closer than this pushes it
+        along (the pair is planned as one group).
+    max_group : int
+        Most bodies in one push.
+    fractions : tuple of float
+        Distances offered, as shares of the longest feasible one.
+
+    Returns
+    -------
+    list of Action
+        ``action.group`` lists the bodies carried along (empty for one body).
+    """
+    views = body_views(obs) if views is None else views
+    if not views:
+        return []
+    blade = blade or BladeSpec()
+    by_label = {v.label: v for v in views}
+    pts, owner = _seen_points(obs, views)
+    hw = obs.shelf.width / 2
+    t2 = blade.thickness / 2
+    out: list[Action] = []
+    for v in views:
+        for direction in DIRECTIONS:
+            xs = v.x_min - clearance - t2 if direction == "right" else v.x_max + clearance + t2
+            if not (-hw + t2 <= xs <= hw - t2):
+                continue
+            # the blade's way in: the deepest insertion whose lane from the front is clear
+            y_tip = None
+            near = (owner != v.label) & (np.abs(pts[:, 0] - xs) < t2 + clearance)
+            for ins in insertions:
+                tip = min(v.y_front + ins * max(v.width, 0.02), obs.shelf.depth - 1e-3)
+                if not (near & (pts[:, 1] < tip)).any():
+                    y_tip = tip
+                    break
+            if y_tip is None:
+                continue
+            group = [v.label]
+            last = v
+            closing = 0.0  # gaps the blade closes before the last body moves
+            while True:
+                gap, who = _nearest_ahead(pts, owner, last, direction, set(group), clearance)
+                wall = (hw - last.x_max) if direction == "right" else (last.x_min + hw)
+                if gap < wall and who > 0 and gap < touch and len(group) < max_group:
+                    group.append(who)
+                    closing += max(gap, 0.0)
+                    last = by_label[who]
+                    continue
+                room = min(gap, wall) - clearance
+                if who > 0 and gap < wall and gap < touch:
+                    room = -math.inf  # a longer row than max_group: not planned
+                break
+            # the bodies of a group must all be able to move: the room is the last one's
+            longest = min(room, max_distance)
+            if longest < min_distance:
+                continue
+            seen = set()
+            for f in fractions:
+                d = longest * f
+                key = round(d, 3)
+                if d < min_distance or key in seen:
+                    continue
+                seen.add(key)
+                # planned as if every body of the group moved by d (the first one moves the
+                # closed gaps further: a centimetre or two, within the prediction's slack)
+                out.append(Action(v.label, direction, float(d + clearance + closing),
+                                  (float(xs), float(y_tip)), clearance + closing,
+                                  tuple(group[1:])))
+    return out

@@ -1,0 +1,131 @@
+"""The widened push set (chains, shorter pushes, shallow insertion) and the REVEAL policy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import box, make_scene
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from laxray import generate_scene, push, render
+from laxray.perception.belief import ExactPerception
+from laxray.policy import candidates, make_policy, predict
+from laxray.policy.actions import body_views
+from laxray.policy.options import push_options
+from laxray.policy.reveal import Reveal
+from laxray.search import search
+
+
+def touching_pair():
+    """Boxes 1 and 2 side by side 5 mm apart, the target behind them, room on the right."""
+    return make_scene([box(1, -0.05, 0.25), box(2, 0.005, 0.25), box(3, -0.02, 0.45, sx=0.07,
+                                                                     sy=0.07, h=0.07)], 3)
+
+
+def test_a_touching_pair_is_pushed_together():
+    obs = render(touching_pair()).without_truth()
+    paper = {(a.label, a.direction) for a in candidates(obs)}
+    assert (1, "right") not in paper  # its neighbour is 5 mm away: no room for the paper
+    chain = [a for a in push_options(obs) if a.label == 1 and a.direction == "right"]
+    assert chain and all(a.group == (2,) for a in chain)
+    a = max(chain, key=lambda a: a.distance)
+    s2, r = push(touching_pair(), None, a.direction, a.distance, start=a.start)
+    assert set(r.moved) == {1, 2}
+    shift2 = s2.body(2).center[0] - touching_pair().body(2).center[0]
+    assert shift2 == pytest.approx(a.body_shift, abs=0.01)
+    # the prediction moves both bodies' pixels
+    pred = predict(obs, a)
+    for label in (1, 2):
+        before = np.flatnonzero((obs.segmentation == label).any(axis=0))
+        after = np.flatnonzero((pred.segmentation == label).any(axis=0))
+        assert after.mean() > before.mean() + 10
+
+
+def test_every_push_is_also_offered_shorter():
+    obs = render(touching_pair()).without_truth()
+    by = {}
+    for a in push_options(obs):
+        by.setdefault((a.label, a.direction), []).append(abs(a.body_shift))
+    lengths = by[(2, "left")]  # with body 1 carried along
+    assert len(lengths) == 2
+    assert min(lengths) == pytest.approx(0.5 * max(lengths), rel=0.05)
+
+
+def test_a_neighbour_beside_the_edge_gets_a_shallow_blade():
+    # body 2 stands just left of body 1, its front 3 cm behind body 1's: a blade inserted to
+    # body 1's mid-depth would touch it, one inserted just past body 1's front does not
+    s = make_scene([box(1, 0.0, 0.3, sx=0.08, sy=0.08), box(2, -0.068, 0.33, sx=0.04, sy=0.08),
+                    box(3, 0.2, 0.55, h=0.07)], 3)
+    obs = render(s).without_truth()
+    deep = {(a.label, a.direction) for a in push_options(obs, insertions=(0.5,))}
+    assert (1, "right") not in deep
+    shallow = [a for a in push_options(obs) if a.label == 1 and a.direction == "right"]
+    assert shallow
+    v = next(v for v in body_views(obs) if v.label == 1)
+    assert v.y_front < shallow[0].start[1] < v.y_front + 0.5 * v.width
+    s2, r = push(s, None, "right", shallow[0].distance, start=shallow[0].start)
+    assert r.moved == (1,) and r.stopped_by != "refused"
+
+
+def test_options_are_refused_without_segmentation():
+    obs = render(touching_pair()).without_truth()
+    from dataclasses import replace
+
+    with pytest.raises(ValueError, match="segmentation"):
+        push_options(replace(obs, segmentation=None))
+
+
+def test_registry_and_arguments():
+    assert make_policy("reveal").name == "reveal"
+    assert make_policy("reveal-3").horizon == 3
+    assert make_policy("reveal-1").name == "reveal-1"
+    with pytest.raises(ValueError, match="horizon"):
+        Reveal(horizon=0)
+    with pytest.raises(ValueError, match="discount"):
+        Reveal(discount=0.0)
+    with pytest.raises(ValueError, match="beam"):
+        Reveal(beam=0)
+
+
+def test_reveal_pushes_the_body_in_front_of_the_target():
+    # the target hides behind body 1 only; body 2 is off to the side
+    s = make_scene([box(1, 0.0, 0.2, sx=0.09, sy=0.05), box(2, -0.22, 0.2),
+                    box(3, 0.0, 0.4, sx=0.07, sy=0.07, h=0.07)], 3)
+    ep = search(s, "reveal")
+    assert ep.success and ep.steps == 1
+    assert ep.actions[0]["label"] == 1
+
+
+def test_poses_the_current_image_already_shows_are_dropped():
+    scene = generate_scene(4, 3, max_visible=0.6)
+    obs = render(scene).without_truth()
+    pol = Reveal()
+    pol.reset(ExactPerception())
+    table, poses = pol.surviving(obs)
+    assert len(poses) > 0
+    from laxray.policy.reveal import _visible_shares
+
+    shares = _visible_shares(table.index, table.depth, table.start, poses,
+                             np.ascontiguousarray(obs.depth, np.float32).ravel(), 0.005)
+    assert (shares < 0.9).all() or (shares >= 0.9).all()
+
+
+@settings(max_examples=25)
+@given(st.integers(0, 100_000), st.sampled_from([2, 4, 6, 8]))
+def test_reveal_never_covers_a_revealed_target(seed, n):
+    scene = generate_scene(n, seed, max_visible=0.6)
+    obs = render(scene).without_truth()
+    perc = ExactPerception()
+    pol = make_policy("reveal")
+    pol.reset(perc)
+    a = pol.decide(obs, perc.update(obs))
+    if a is not None:
+        assert predict(obs, a).target_mask.sum() >= obs.target_mask.sum()
+
+
+def test_reveal_finds_targets_and_is_deterministic():
+    eps = [search(generate_scene(6, 800 + k), "reveal") for k in range(6)]
+    assert sum(e.success for e in eps) >= 5
+    again = search(generate_scene(6, 800), "reveal")
+    assert again.actions == eps[0].actions
