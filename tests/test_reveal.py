@@ -129,3 +129,44 @@ def test_reveal_finds_targets_and_is_deterministic():
     assert sum(e.success for e in eps) >= 5
     again = search(generate_scene(6, 800), "reveal")
     assert again.actions == eps[0].actions
+
+
+def test_collision_test_against_a_brute_force_sampling():
+    from laxray.policy.reveal import _collisions
+
+    rng = np.random.default_rng(3)
+    poses = np.column_stack([rng.uniform(-0.2, 0.2, 300), rng.uniform(0.1, 0.5, 300),
+                             rng.uniform(0, np.pi, 300)])
+    seg = np.array([[0.3, -0.1, 0.05], [0.2, 0.1, 0.12]])
+    got = _collisions(poses, np.arange(300), 0.035, 0.02, seg)
+    for k, (x, y, yaw) in enumerate(poses):
+        c, s = np.cos(yaw), np.sin(yaw)
+        hit = False
+        for sy, x0, x1 in seg:
+            xs = np.linspace(x0, x1, 2000)
+            u = c * (xs - x) + s * (sy - y)
+            w = -s * (xs - x) + c * (sy - y)
+            hit |= bool(((np.abs(u) <= 0.035) & (np.abs(w) <= 0.02)).any())
+        assert got[k] == hit
+
+
+def test_the_sweep_option_packs_the_row_short_of_the_wall():
+    obs = render(touching_pair()).without_truth()
+    sweeps = [a for a in push_options(obs, sweep=True) if a.shifts]
+    assert sweeps
+    a = next(a for a in sweeps if a.label == 1 and a.direction == "right")
+    assert a.group == (2,) and len(a.shifts) == 2
+    # body 1 first closes the 5 mm gap, then both move on together
+    assert a.shifts[0] > a.shifts[1] > 0
+    v2 = next(v for v in body_views(obs) if v.label == 2)
+    assert v2.x_max + a.shifts[1] < 0.3 - 0.01  # a blade's width is left at the wall
+    s2, r = push(touching_pair(), None, a.direction, a.distance, start=a.start)
+    assert set(r.moved) == {1, 2} and r.stopped_by == "completed"
+
+
+def test_variants_run():
+    scene = generate_scene(4, 21)
+    for kw in ({"sweep": True, "collisions": True}, {"memory": False, "drop_shown": False},
+               {"chains": False, "fractions": (1.0,), "insertions": (0.5,)}):
+        ep = search(scene, Reveal(**kw), max_steps=3)
+        assert ep.steps <= 3 and ep.end in ("revealed", "budget", "no-action")

@@ -67,6 +67,9 @@ class Action:
     group : tuple of int
         Further labels the push is planned to carry along (bodies touching the pushed one in
         the direction of the push); empty for a push of one body.
+    shifts : tuple of float
+        Planned move of each body, the pushed one first then ``group``'s (unsigned); empty
+        when they all move ``distance - approach``.
     """
 
     label: int
@@ -75,6 +78,7 @@ class Action:
     start: tuple[float, float]
     approach: float = 0.0
     group: tuple[int, ...] = ()
+    shifts: tuple[float, ...] = ()
 
     @property
     def body_shift(self) -> float:
@@ -93,6 +97,8 @@ class Action:
                "approach": float(self.approach)}
         if self.group:
             out["group"] = [int(g) for g in self.group]
+        if self.shifts:
+            out["shifts"] = [float(v) for v in self.shifts]
         return out
 
 
@@ -252,13 +258,14 @@ def candidates(obs: Observation, blade: BladeSpec = BladeSpec(), insertion: floa
 @nb.njit(cache=True)
 def _move_pixels(depth, seg, label, pixels, pts, shift, bg, w2c, fx, fy, cx, cy):
     labels = np.full(pixels.shape[0], label, dtype=np.int32)
-    return _move_group(depth, seg, labels, pixels, pts, shift, bg, w2c, fx, fy, cx, cy)
+    shifts = np.full(pixels.shape[0], shift)
+    return _move_group(depth, seg, labels, pixels, pts, shifts, bg, w2c, fx, fy, cx, cy)
 
 
 @nb.njit(cache=True)
-def _move_group(depth, seg, labels, pixels, pts, shift, bg, w2c, fx, fy, cx, cy):
-    """Every given pixel cleared to the empty shelf, then its point moved by ``shift`` along x
-    and splatted back (nearest surface wins); ``labels`` per pixel."""
+def _move_group(depth, seg, labels, pixels, pts, shifts, bg, w2c, fx, fy, cx, cy):
+    """Every given pixel cleared to the empty shelf, then its point moved by its ``shifts``
+    along x and splatted back (nearest surface wins); ``labels`` per pixel."""
     height, width = depth.shape
     nd = depth.copy()
     ns = seg.copy()
@@ -270,7 +277,7 @@ def _move_group(depth, seg, labels, pixels, pts, shift, bg, w2c, fx, fy, cx, cy)
         ns[v, u] = 0
     for i in range(pixels.shape[0]):
         label = labels[i]
-        px = pts[i, 0] + shift
+        px = pts[i, 0] + shifts[i]
         py = pts[i, 1]
         pz = pts[i, 2]
         xc = w2c[0, 0] * px + w2c[0, 1] * py + w2c[0, 2] * pz + w2c[0, 3]
@@ -327,8 +334,12 @@ def predict_group(obs: Observation, action: Action,
     pts = np.concatenate([views[m].points for m in members])
     labels = np.concatenate([np.full(len(views[m].pixels), m, dtype=np.int32)
                              for m in members])
+    each = ([action.sign * abs(v) for v in action.shifts] if action.shifts
+            else [action.body_shift] * len(members))
+    shifts = np.concatenate([np.full(len(views[m].pixels), d) for m, d in zip(members, each,
+                                                                             strict=True)])
     depth, seg = _move_group(obs.depth, obs.segmentation, labels, pixels, pts,
-                             action.body_shift, _background32(obs),
+                             shifts, _background32(obs),
                              np.ascontiguousarray(obs.camera.world_to_camera), obs.camera.fx,
                              obs.camera.fy, obs.camera.cx, obs.camera.cy)
     mask = obs.target_mask & ~np.isin(seg, members)

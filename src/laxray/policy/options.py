@@ -60,7 +60,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  blade: BladeSpec | None = None, insertions: tuple[float, ...] = (0.5, 0.2),
                  clearance: float = 0.005, min_distance: float = 0.01,
                  max_distance: float = 0.3, touch: float = 0.02, max_group: int = 3,
-                 fractions: tuple[float, ...] = (1.0, 0.5)) -> list[Action]:
+                 fractions: tuple[float, ...] = (1.0, 0.5), sweep: bool = False,
+                 ) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -82,6 +83,10 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         Most bodies in one push.
     fractions : tuple of float
         Distances offered, as shares of the longest feasible one.
+    sweep : bool
+        Also offer, for every body and direction, the push all the way: the blade goes on
+        until the row it pushes (every seen body met in turn) is packed against the wall, or
+        the row meets the target.
 
     Returns
     -------
@@ -112,6 +117,11 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                     break
             if y_tip is None:
                 continue
+            if sweep:
+                a = _sweep(v, direction, xs, y_tip, pts, owner, by_label, hw, clearance,
+                           min_distance, blade.thickness + 2 * clearance)
+                if a is not None:
+                    out.append(a)
             group = [v.label]
             last = v
             closing = 0.0  # gaps the blade closes before the last body moves
@@ -144,3 +154,32 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                                   (float(xs), float(y_tip)), clearance + closing,
                                   tuple(group[1:])))
     return out
+
+
+def _sweep(v: BodyView, direction: str, xs: float, y_tip: float, pts: np.ndarray,
+           owner: np.ndarray, by_label: dict[int, BodyView], hw: float, clearance: float,
+           min_distance: float, margin: float) -> Action | None:
+    """The push of ``v`` that packs the row ahead of it against the wall (or the target)."""
+    chain = [v]
+    gaps: list[float] = []
+    last = v
+    while True:
+        gap, who = _nearest_ahead(pts, owner, last, direction, {b.label for b in chain},
+                                  clearance)
+        wall = (hw - last.x_max) if direction == "right" else (last.x_min + hw)
+        if who > 0 and gap < wall:
+            gaps.append(max(gap - clearance, 0.0))
+            last = by_label[who]
+            chain.append(last)
+            continue
+        # stop short of the wall by a blade's width, so the row can be pushed back later
+        final = max(gap - clearance, 0.0) if gap < wall else max(wall - clearance - margin, 0.0)
+        break
+    if len(chain) < 2:
+        return None  # a single body: the ordinary push already goes as far as it can
+    # body k moves by the gaps between it and the wall (or the target), all closed
+    moves = [sum(gaps[k:]) + final for k in range(len(chain))]
+    if moves[0] < min_distance:
+        return None
+    return Action(v.label, direction, float(moves[0] + clearance), (float(xs), float(y_tip)),
+                  clearance, tuple(b.label for b in chain[1:]), tuple(float(m) for m in moves))

@@ -5,11 +5,12 @@ entropy of the predicted ``P`` (DER-n). This policy scores it by what the benchm
 probability that the target will be at least ``success`` visible.
 
 * **Belief.** The exact pose set: the enumerated target poses consistent with every view so far
-  (the target never moves, so a pose once ruled out stays out). Each surviving pose is equally
-  likely.
+  (the target never moves, so a pose once ruled out stays out), less the poses the current
+  image would already show at least ``success`` of (the search has not stopped, so the target
+  is not there). Each surviving pose is equally likely.
 * **Reveal probability of a push.** The depth image after the push is predicted as DER-n does
-  (the body's pixels moved, nothing assumed behind it). For every surviving pose, the share of
-  its pixels that would be seen in that image (target surface no deeper than the predicted
+  (the bodies' pixels moved, nothing assumed behind them). For every surviving pose, the share
+  of its pixels that would be seen in that image (target surface no deeper than the predicted
   depth); the push reveals the pose when that share reaches ``success``. ``R(a)`` is the share
   of surviving poses a push reveals.
 * **Lookahead.** ``V(a) = R(a) + discount (1 - R(a)) V*(a)``, where ``V*`` is the best value
@@ -19,11 +20,14 @@ probability that the target will be at least ``success`` visible.
   push that merely keeps it available. Below the root only the ``beam`` pushes of highest
   ``R`` are expanded.
 * **Pushes.** The paper's candidates and more (:func:`~laxray.policy.options.push_options`):
-  a body touching another is pushed together with it, and every push is also offered at half
-  its length. A push that would cover the visible part of the target more is never taken.
+  a body touching another is pushed together with it, every push is also offered at half its
+  length, and the blade goes in less deep where a neighbour blocks its usual way in. A push
+  that would cover the visible part of the target more is taken only when no other is left.
 
 Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share
-of the surviving poses, then to the longer push.
+of the surviving poses, then to the longer push. Two further ideas are options, off by
+default because they did worse on the benchmark (docs/results.md): pushes all the way to the
+wall (``sweep``) and counting poses a push would run into as not revealed (``collisions``).
 """
 
 from __future__ import annotations
@@ -58,6 +62,80 @@ def _visible_shares(index, depth, start, poses, predicted, tol):
     return out
 
 
+@nb.njit(cache=True)
+def _collisions(poses, candidates, half_x, half_y, seg):
+    """Which candidate poses' footprints meet one of the horizontal segments ``(y, x0, x1)``."""
+    out = np.zeros(candidates.shape[0], dtype=np.bool_)
+    reach = (half_x * half_x + half_y * half_y) ** 0.5
+    for k in range(candidates.shape[0]):
+        i = candidates[k]
+        px = poses[i, 0]
+        py = poses[i, 1]
+        c = np.cos(poses[i, 2])
+        s = np.sin(poses[i, 2])
+        for m in range(seg.shape[0]):
+            dy = seg[m, 0] - py
+            if abs(dy) > reach or seg[m, 2] < px - reach or seg[m, 1] > px + reach:
+                continue
+            # the footprint's chord along this line: |c dx + s dy| <= a and |-s dx + c dy| <= b
+            lo, hi = -np.inf, np.inf
+            if abs(c) > 1e-12:
+                u0, u1 = (-half_x - s * dy) / c, (half_x - s * dy) / c
+                lo, hi = max(lo, min(u0, u1)), min(hi, max(u0, u1))
+            elif abs(s * dy) > half_x:
+                continue
+            if abs(s) > 1e-12:
+                w0, w1 = (c * dy - half_y) / s, (c * dy + half_y) / s
+                lo, hi = max(lo, min(w0, w1)), min(hi, max(w0, w1))
+            elif abs(c * dy) > half_y:
+                continue
+            if lo <= hi and lo <= seg[m, 2] - px and hi >= seg[m, 1] - px:
+                out[k] = True
+                break
+    return out
+
+
+def swept_segments(points: np.ndarray, shift: float, max_z: float,
+                   bin_size: float = 0.005) -> np.ndarray:
+    """Horizontal segments ``(y, x0, x1)`` that points sweep when moved ``shift`` along x.
+
+    Points above ``max_z`` pass over the target and are left out; the rest are binned by depth
+    ``y``, and each bin sweeps from its leftmost to its rightmost point, extended by the move.
+    """
+    pts = points[points[:, 2] <= max_z]
+    if len(pts) == 0 or shift == 0:
+        return np.zeros((0, 3))
+    bins = np.floor(pts[:, 1] / bin_size).astype(np.int64)
+    order = np.argsort(bins, kind="stable")
+    bins, pts = bins[order], pts[order]
+    starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+    lo = np.minimum.reduceat(pts[:, 0], starts)
+    hi = np.maximum.reduceat(pts[:, 0], starts)
+    y = np.add.reduceat(pts[:, 1], starts) / np.diff(np.r_[starts, len(pts)])
+    if shift > 0:
+        hi = hi + shift
+    else:
+        lo = lo + shift
+    return np.stack([y, lo, hi], axis=1)
+
+
+def push_sweep(obs: Observation, action: Action, views: dict[int, BodyView],
+               blade_thickness: float = 0.01) -> np.ndarray:
+    """What a planned push sweeps through: the blade plate from the open front to its tip,
+    and the seen points of every body it moves, as segments ``(y, x0, x1)``."""
+    members = [action.label, *action.group]
+    each = ([action.sign * abs(v) for v in action.shifts] if action.shifts
+            else [action.body_shift] * len(members))
+    segs = [swept_segments(views[m].points, d, obs.target_size[2])
+            for m, d in zip(members, each, strict=True) if m in views]
+    t2 = blade_thickness / 2
+    x, travel = action.start[0], action.sign * action.distance
+    ys = np.arange(0.0, action.start[1], 0.005)
+    lo, hi = min(x, x + travel) - t2, max(x, x + travel) + t2
+    segs.append(np.stack([ys, np.full_like(ys, lo), np.full_like(ys, hi)], axis=1))
+    return np.concatenate(segs)
+
+
 class Reveal(Policy):
     """Maximise the probability of revealing the target within ``horizon`` pushes.
 
@@ -73,7 +151,7 @@ class Reveal(Policy):
         Metres by which the target may lie behind the predicted surface and still be seen.
     discount : float
         Weight of a reveal one push later against one now, in (0, 1].
-    chains, fractions, insertions
+    chains, fractions, insertions, sweep
         Passed to :func:`~laxray.policy.options.push_options` (``chains=False`` plans one body
         per push, as the paper does; ``fractions=(1.0,)`` only the longest push;
         ``insertions=(0.5,)`` one blade depth).
@@ -83,13 +161,21 @@ class Reveal(Policy):
         Drop the poses the current image would already show at least ``success`` of: the
         search loop stops once the target is found, so a policy asked for a push knows the
         target is not there.
+    collisions : bool
+        Count a pose as not revealed by a push that would run into it (the blade or a pushed
+        body sweeping through the pose's footprint): the prediction's "nothing behind" is wrong
+        exactly there.
+    last_resort : bool
+        When every push would cover more of the visible target, take the best of them instead
+        of ending the search.
     """
 
     def __init__(self, horizon: int = 2, beam: int = 6, success: float = 0.9,
                  depth_tol: float = 0.005, discount: float = 0.8, chains: bool = True,
                  fractions: tuple[float, ...] = (1.0, 0.5),
                  insertions: tuple[float, ...] = (0.5, 0.2), memory: bool = True,
-                 drop_shown: bool = True) -> None:
+                 drop_shown: bool = True, collisions: bool = False, sweep: bool = False,
+                 last_resort: bool = True) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
         if beam < 1:
@@ -106,6 +192,9 @@ class Reveal(Policy):
         self.insertions = tuple(insertions)
         self.memory = memory
         self.drop_shown = drop_shown
+        self.collisions = collisions
+        self.sweep = sweep
+        self.last_resort = last_resort
         self.name = "reveal" if horizon == 2 else f"reveal-{self.horizon}"
         self.reset()
 
@@ -117,7 +206,8 @@ class Reveal(Policy):
     def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
         """The widened push set."""
         return push_options(obs, views, max_group=3 if self.chains else 1,
-                            fractions=self.fractions, insertions=self.insertions)
+                            fractions=self.fractions, insertions=self.insertions,
+                            sweep=self.sweep)
 
     def _occupancy(self) -> ExactOccupancy:
         perception = getattr(self, "perception", None)
@@ -149,19 +239,25 @@ class Reveal(Policy):
         return table, np.flatnonzero(alive).astype(np.int64)
 
     def _scored(self, obs: Observation, table: PoseTable, poses: np.ndarray,
-                actions: list[Action], views: list[BodyView],
+                actions: list[Action], views: list[BodyView], covering: bool = False,
                 ) -> list[tuple[float, float, Action, Observation, np.ndarray]]:
-        """``(R, expected share, action, prediction, revealed)`` per push, best first."""
+        """``(R, expected share, action, prediction, revealed)`` per push, best first
+        (pushes that would cover the visible target more only with ``covering``)."""
         by_label = {v.label: v for v in views}
         out = []
         for a in actions:
             pred = predict(obs, a, by_label[a.label])
-            if covers_target(obs, pred):
+            if not covering and covers_target(obs, pred):
                 continue
             shares = _visible_shares(table.index, table.depth, table.start, poses,
                                      np.ascontiguousarray(pred.depth, np.float32).ravel(),
                                      self.depth_tol)
             revealed = shares >= self.success
+            if self.collisions and len(poses):
+                # a target standing in the push's way would stop it: not revealed so
+                hit = _collisions(table.poses, poses, obs.target_size[0] / 2,
+                                  obs.target_size[1] / 2, push_sweep(obs, a, by_label))
+                revealed &= ~hit
             r = float(revealed.mean()) if len(poses) else 0.0
             out.append((r, float(shares.mean()) if len(poses) else 0.0, a, pred, revealed))
         out.sort(key=lambda s: (-s[0], -s[1], -s[2].distance, s[2].label, s[2].direction))
@@ -190,6 +286,10 @@ class Reveal(Policy):
         """The first push of the plan most likely to reveal the target."""
         table, poses = self.surviving(obs)
         scored = self._scored(obs, table, poses, actions, views)
+        if not scored and self.last_resort:
+            # every push would hide more of the target: rather than give up, take the best
+            # of them (it may open the way for the next)
+            scored = self._scored(obs, table, poses, actions, views, covering=True)
         if not scored:
             return None
         if self.horizon == 1:
