@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python benchmarks/ablation_reveal.py                  # 200 scenes per count: ~25 min
+    python benchmarks/ablation_reveal.py                  # 200 scenes per count: ~20 min
     python benchmarks/ablation_reveal.py --scenes 50 --variants default "horizon 1"
 
 Every variant runs on the scenes of ``laxray benchmark`` (root seed 0 by default: scene ``i``
@@ -36,11 +36,10 @@ VARIANTS: dict[str, dict] = {
     "horizon 3": {"horizon": 3, "beam": 4},
     "discount 1 (no preference for sooner)": {"discount": 1.0},
     "no chain pushes": {"chains": False},
-    "no shorter pushes": {"fractions": (1.0,)},
     "no shallow blade": {"insertions": (0.5,)},
-    "paper's pushes only": {"chains": False, "fractions": (1.0,), "insertions": (0.5,)},
+    "paper's pushes only": {"chains": False, "insertions": (0.5,)},
     "no pose memory (current view only)": {"memory": False},
-    "keep poses the image already shows": {"drop_shown": False},
+    "+ pushes at half length too": {"fractions": (1.0, 0.5)},
     "+ pushes all the way (sweep)": {"sweep": True},
     "+ collision-aware reveal": {"collisions": True},
 }

@@ -8,8 +8,8 @@ Run from the repository root::
 Exact occupancy is timed on the first observation of each scene (the pose table is built once
 per camera and cached, and its build is reported apart). Decision times are the median over
 every decision of full searches (at most 10 pushes) with each policy on the same scenes.
-Targets from the project's issue: occupancy <= 5 ms; median decision DAR <= 20 ms,
-DER-1 <= 50 ms, DER-2 <= 0.3 s, DER-3 <= 2 s.
+Targets from the project's issues: occupancy <= 5 ms; median decision DAR <= 20 ms,
+DER-1 <= 50 ms, DER-2 <= 0.3 s, DER-3 <= 2 s, REVEAL <= 1 s.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from laxray.perception.occupancy import ExactOccupancy, pose_table
 from laxray.search import search
 
 TARGETS = {"occupancy": 0.005, "uniform": 0.020, "dar": 0.020, "der-1": 0.050, "der-2": 0.3,
-           "der-3": 2.0}
+           "der-3": 2.0, "reveal": 1.0}
 
 
 def machine() -> str:
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenes", type=int, default=12, help="8-occluder scenes (default 12)")
     ap.add_argument("--seed", type=int, default=2000, help="first scene seed")
     ap.add_argument("--policies", nargs="+", default=["uniform", "dar", "der-1", "der-2",
-                                                      "der-3"])
+                                                      "der-3", "reveal"])
     args = ap.parse_args(argv)
     print(f"machine: {machine()}")
     print(f"command: python {shlex.join(sys.argv)}")

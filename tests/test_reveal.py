@@ -97,20 +97,6 @@ def test_reveal_pushes_the_body_in_front_of_the_target():
     assert ep.actions[0]["label"] == 1
 
 
-def test_poses_the_current_image_already_shows_are_dropped():
-    scene = generate_scene(4, 3, max_visible=0.6)
-    obs = render(scene).without_truth()
-    pol = Reveal()
-    pol.reset(ExactPerception())
-    table, poses = pol.surviving(obs)
-    assert len(poses) > 0
-    from laxray.policy.reveal import _visible_shares
-
-    shares = _visible_shares(table.index, table.depth, table.start, poses,
-                             np.ascontiguousarray(obs.depth, np.float32).ravel(), 0.005)
-    assert (shares < 0.9).all() or (shares >= 0.9).all()
-
-
 @settings(max_examples=25)
 @given(st.integers(0, 100_000), st.sampled_from([2, 4, 6, 8]))
 def test_reveal_never_covers_a_revealed_target(seed, n):
@@ -166,7 +152,22 @@ def test_the_sweep_option_packs_the_row_short_of_the_wall():
 
 def test_variants_run():
     scene = generate_scene(4, 21)
-    for kw in ({"sweep": True, "collisions": True}, {"memory": False, "drop_shown": False},
+    for kw in ({"sweep": True, "collisions": True}, {"memory": False, "fractions": (1.0, 0.5)},
                {"chains": False, "fractions": (1.0,), "insertions": (0.5,)}):
         ep = search(scene, Reveal(**kw), max_steps=3)
         assert ep.steps <= 3 and ep.end in ("revealed", "budget", "no-action")
+
+
+def test_default_is_reveal_everywhere(tmp_path, capsys):
+    from laxray.bench import DEFAULT_POLICIES, ResultStore
+    from laxray.cli import main
+    from laxray.policy import available
+
+    assert make_policy("default").name == "reveal" and "default" in available()
+    assert "reveal" in DEFAULT_POLICIES
+    out = tmp_path / "b"
+    argv = ["benchmark", "--policies", "default", "--counts", "2", "--scenes", "1", "--out",
+            str(out), "--workers", "1", "--no-progress"]
+    assert main(argv) == 0
+    assert "| occluders | reveal |" in capsys.readouterr().out
+    assert [r["policy"] for r in ResultStore(out).records()] == ["reveal"]

@@ -5,9 +5,8 @@ entropy of the predicted ``P`` (DER-n). This policy scores it by what the benchm
 probability that the target will be at least ``success`` visible.
 
 * **Belief.** The exact pose set: the enumerated target poses consistent with every view so far
-  (the target never moves, so a pose once ruled out stays out), less the poses the current
-  image would already show at least ``success`` of (the search has not stopped, so the target
-  is not there). Each surviving pose is equally likely.
+  (the target never moves, so a pose once ruled out stays out). Each surviving pose is
+  equally likely.
 * **Reveal probability of a push.** The depth image after the push is predicted as DER-n does
   (the bodies' pixels moved, nothing assumed behind them). For every surviving pose, the share
   of its pixels that would be seen in that image (target surface no deeper than the predicted
@@ -20,14 +19,15 @@ probability that the target will be at least ``success`` visible.
   push that merely keeps it available. Below the root only the ``beam`` pushes of highest
   ``R`` are expanded.
 * **Pushes.** The paper's candidates and more (:func:`~laxray.policy.options.push_options`):
-  a body touching another is pushed together with it, every push is also offered at half its
-  length, and the blade goes in less deep where a neighbour blocks its usual way in. A push
-  that would cover the visible part of the target more is taken only when no other is left.
+  a body touching another is pushed together with it (up to three bodies), and the blade goes
+  in less deep where a neighbour blocks its usual way in. A push that would cover the visible
+  part of the target more is taken only when no other is left.
 
 Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share
-of the surviving poses, then to the longer push. Two further ideas are options, off by
-default because they did worse on the benchmark (docs/results.md): pushes all the way to the
-wall (``sweep``) and counting poses a push would run into as not revealed (``collisions``).
+of the surviving poses, then to the longer push. Three further ideas are options, off by
+default because they did no better on the benchmark (docs/results.md): shorter pushes
+(``fractions``), pushes all the way to the wall (``sweep``) and counting poses a push would
+run into as not revealed (``collisions``).
 """
 
 from __future__ import annotations
@@ -153,14 +153,10 @@ class Reveal(Policy):
         Weight of a reveal one push later against one now, in (0, 1].
     chains, fractions, insertions, sweep
         Passed to :func:`~laxray.policy.options.push_options` (``chains=False`` plans one body
-        per push, as the paper does; ``fractions=(1.0,)`` only the longest push;
-        ``insertions=(0.5,)`` one blade depth).
+        per push, as the paper does; ``fractions=(1.0, 0.5)`` also offers every push at half
+        its length; ``insertions=(0.5,)`` one blade depth).
     memory : bool
         Keep the poses consistent with *every* view so far (False: with the current view only).
-    drop_shown : bool
-        Drop the poses the current image would already show at least ``success`` of: the
-        search loop stops once the target is found, so a policy asked for a push knows the
-        target is not there.
     collisions : bool
         Count a pose as not revealed by a push that would run into it (the blade or a pushed
         body sweeping through the pose's footprint): the prediction's "nothing behind" is wrong
@@ -172,9 +168,9 @@ class Reveal(Policy):
 
     def __init__(self, horizon: int = 2, beam: int = 6, success: float = 0.9,
                  depth_tol: float = 0.005, discount: float = 0.8, chains: bool = True,
-                 fractions: tuple[float, ...] = (1.0, 0.5),
+                 fractions: tuple[float, ...] = (1.0,),
                  insertions: tuple[float, ...] = (0.5, 0.2), memory: bool = True,
-                 drop_shown: bool = True, collisions: bool = False, sweep: bool = False,
+                 collisions: bool = False, sweep: bool = False,
                  last_resort: bool = True) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -191,7 +187,6 @@ class Reveal(Policy):
         self.fractions = tuple(fractions)
         self.insertions = tuple(insertions)
         self.memory = memory
-        self.drop_shown = drop_shown
         self.collisions = collisions
         self.sweep = sweep
         self.last_resort = last_resort
@@ -226,15 +221,6 @@ class Reveal(Policy):
             alive = self._alive & keep
             if not alive.any():  # the views contradict each other: trust the latest
                 alive = keep
-        # the target is not yet found (else the search would have stopped): a pose that this
-        # very image would already show enough of is not where it is
-        idx = np.flatnonzero(alive).astype(np.int64)
-        shares = _visible_shares(table.index, table.depth, table.start, idx,
-                                 np.ascontiguousarray(obs.depth, np.float32).ravel(),
-                                 self.depth_tol)
-        shown = shares >= self.success
-        if self.drop_shown and shown.any() and not shown.all():
-            alive[idx[shown]] = False
         self._alive = alive
         return table, np.flatnonzero(alive).astype(np.int64)
 
