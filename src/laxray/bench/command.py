@@ -27,16 +27,6 @@ def _count(text: str) -> int:
     return n
 
 
-def _positive_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {n}")
-    return n
-
-
 def _bench_policy(text: str) -> str:
     if text.lower() == "oracle":
         return "oracle"
@@ -47,6 +37,7 @@ def _bench_policy(text: str) -> str:
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``benchmark`` to the ``laxray`` subcommands."""
+    from ..cli import _grid_count as _positive_int
     from ..cli import _perception, _seed
 
     p = sub.add_parser(
