@@ -108,3 +108,75 @@ def test_yaw_is_in_range():
     for b in s.bodies:
         if b.kind == "box":
             assert 0 <= b.yaw <= math.pi
+
+
+# ---------------------------------------------------------------------------------------------
+# occluder distributions
+
+
+def test_the_paper_distribution_is_the_default():
+    from laxray.sim import PAPER_OCCLUDERS
+
+    for seed in range(5):
+        a = generate_scene(6, seed)
+        b = generate_scene(6, seed, occluders=PAPER_OCCLUDERS)
+        assert [x.shape.vertices.tolist() for x in a.bodies] == \
+            [x.shape.vertices.tolist() for x in b.bodies]
+        assert all(o.kind in ("box", "cylinder") for o in a.occluders)
+        assert all(o.height == pytest.approx(0.10) for o in a.occluders if o.kind == "box")
+
+
+def test_held_out_occluders_differ_from_the_paper():
+    from laxray.render import visible_fraction
+    from laxray.sim import HELD_OUT_OCCLUDERS
+
+    kinds, tall = set(), 0
+    for seed in range(12):
+        s = generate_scene(6, seed, occluders=HELD_OUT_OCCLUDERS)
+        assert visible_fraction(s) == 0.0
+        kinds |= {o.kind for o in s.occluders}
+        tall += sum(o.height > 0.2 for o in s.occluders)
+        for o in s.occluders:
+            if o.kind == "prism":
+                assert 3 <= len(o.footprint) <= 6
+    assert kinds == {"box", "cylinder", "prism"} and tall > 0
+    again = generate_scene(6, 4, occluders=HELD_OUT_OCCLUDERS)
+    assert again.to_dict() == generate_scene(6, 4, occluders=HELD_OUT_OCCLUDERS).to_dict()
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"cuboid_side": (0.1, 0.05)}, "cuboid_side"),
+    ({"prism_vertices": (2, 5)}, "prism_vertices"),
+    ({"prism_fraction": 1.5}, "prism_fraction"),
+])
+def test_occluder_spec_refuses_bad_ranges(kwargs, message):
+    from laxray.sim import OccluderSpec
+
+    with pytest.raises(ValueError, match=message):
+        OccluderSpec(**kwargs)
+
+
+def test_cli_target_aspect_and_occluder_set(tmp_path, capsys):
+    import json
+
+    from laxray.cli import main
+    from laxray.sim import target_size_from_aspect
+
+    out = tmp_path / "s.json"
+    argv = ["scene", "--occluders", "5", "--seed", "2", "--target-aspect", "2:1",
+            "--occluder-set", "held-out", "-o", str(out)]
+    assert main(argv) == 0
+    d = json.loads(out.read_text())
+    target = next(b for b in d["bodies"] if b["id"] == d["target_id"])
+    sx, sy, h = target_size_from_aspect("2:1")
+    assert target["size"] == pytest.approx([sx, sy]) and target["height"] == pytest.approx(h)
+    capsys.readouterr()
+    for bad, fragment in ((["--target-aspect", "wide"], "W:H"),
+                          (["--target-aspect", "1:2", "--target-size", ".1", ".1", ".1"],
+                           "either --target-size or --target-aspect"),
+                          (["--occluder-set", "mine"], "invalid choice")):
+        target = tmp_path / "never.json"
+        code = main(["scene", "--occluders", "5", "--seed", "2", *bad, "-o", str(target)])
+        err = capsys.readouterr().err
+        assert code == 2 and fragment in err and "Traceback" not in err
+        assert not target.exists()

@@ -299,16 +299,31 @@ def _observation_npz(obs) -> bytes:
 # commands
 
 
+def _aspect(text: str) -> str:
+    from .sim import target_size_from_aspect
+
+    try:
+        target_size_from_aspect(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def _generate(occluders: int, seed: int, max_visible: float, jitter: bool,
-              target_size: Sequence[float] | None):
-    from .sim import GenerationError, generate_scene
+              target_size: Sequence[float] | None, target_aspect: str | None = None,
+              occluder_set: str = "paper"):
+    from .sim import OCCLUDER_SETS, GenerationError, generate_scene
 
     if occluders == 0 and max_visible < 1:
         raise CLIError("with no occluders nothing can hide the target: use --max-visible 1 "
                        "(or some occluders)")
-    kwargs = {}
+    if target_size is not None and target_aspect is not None:
+        raise CLIError("give either --target-size or --target-aspect")
+    kwargs = {"occluders": OCCLUDER_SETS[occluder_set]}
     if target_size is not None:
         kwargs["target_size"] = tuple(target_size)
+    if target_aspect is not None:
+        kwargs["target_aspect"] = target_aspect
     try:
         return generate_scene(occluders, seed, max_visible=max_visible, camera_jitter=jitter,
                               **kwargs)
@@ -318,7 +333,8 @@ def _generate(occluders: int, seed: int, max_visible: float, jitter: bool,
 
 def _cmd_scene(args: argparse.Namespace) -> int:
     out = _check_output_file(args.output)
-    scene = _generate(args.occluders, args.seed, args.max_visible, args.jitter, args.target_size)
+    scene = _generate(args.occluders, args.seed, args.max_visible, args.jitter, args.target_size,
+                      args.target_aspect, args.occluder_set)
     _save_scene(scene, out)
     from .render import visible_fraction
 
@@ -573,6 +589,12 @@ def build_parser() -> argparse.ArgumentParser:
                    default=None,
                    help="target box footprint sides and height in metres (default: the "
                         "paper's 0.07 m cube)")
+    p.add_argument("--target-aspect", type=_aspect, default=None, metavar="W:H",
+                   help="target box of width:height W:H, 0.07 m deep, with the volume of the "
+                        "paper's cube (the learned model's targets: 1:2, 1:1, 2:1, 3:1, 4:1)")
+    p.add_argument("--occluder-set", choices=("paper", "held-out"), default="paper",
+                   help="occluder distribution: the paper's (default) or held-out (prisms, "
+                        "taller and wider bodies: for testing learned perception)")
     p.add_argument("-o", "--output", required=True, metavar="SCENE.json",
                    help="scene file to write")
     p.set_defaults(func=_cmd_scene)

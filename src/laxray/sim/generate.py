@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -61,20 +62,93 @@ def target_size_from_aspect(aspect: str | float, volume: float = 0.07 ** 3,
     return ratio * height, 0.07, float(height)
 
 
-def _random_occluder(rng: np.random.Generator, body_id: int, cylinder_fraction: float,
+@dataclass(frozen=True)
+class OccluderSpec:
+    """The distribution occluders are drawn from.
+
+    Each occluder is a cylinder with probability ``cylinder_fraction``, else a prism with
+    probability ``prism_fraction``, else a square-based cuboid. Ranges are ``(low, high)`` of a
+    uniform draw; a range with ``low == high`` is a constant (and draws nothing, so the paper's
+    scenes stay the same for the same seed).
+
+    Attributes
+    ----------
+    cuboid_side, cuboid_height : tuple of float
+        Square base side and height of cuboids, metres.
+    cylinder_radius, cylinder_height : tuple of float
+        Radius and height of cylinders, metres.
+    prism_radius, prism_height : tuple of float
+        Circumradius and height of prisms, metres.
+    prism_vertices : tuple of int
+        Fewest and most footprint vertices of a prism (a convex polygon).
+    cylinder_fraction, prism_fraction : float
+        Share of cylinders, and share of prisms among the rest.
+    """
+
+    cuboid_side: tuple[float, float] = CUBOID_SIDE
+    cuboid_height: tuple[float, float] = (CUBOID_HEIGHT, CUBOID_HEIGHT)
+    cylinder_radius: tuple[float, float] = CYLINDER_RADIUS
+    cylinder_height: tuple[float, float] = CYLINDER_HEIGHT
+    prism_radius: tuple[float, float] = (0.03, 0.06)
+    prism_height: tuple[float, float] = (0.10, 0.20)
+    prism_vertices: tuple[int, int] = (3, 6)
+    cylinder_fraction: float = 0.5
+    prism_fraction: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("cuboid_side", "cuboid_height", "cylinder_radius", "cylinder_height",
+                     "prism_radius", "prism_height"):
+            lo, hi = getattr(self, name)
+            if not 0 < lo <= hi:
+                raise ValueError(f"{name} must be a range 0 < low <= high, got {(lo, hi)}")
+        lo, hi = self.prism_vertices
+        if not 3 <= lo <= hi:
+            raise ValueError(f"prism_vertices must be a range 3 <= low <= high, got {(lo, hi)}")
+        for name in ("cylinder_fraction", "prism_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+
+
+#: The paper's occluders (Section V): half cylinders, half cuboids of height 0.10 m.
+PAPER_OCCLUDERS = OccluderSpec()
+#: A distribution the paper's never produces, for held-out tests of learned perception:
+#: prisms, and cuboids and cylinders taller and wider than the paper's.
+HELD_OUT_OCCLUDERS = OccluderSpec(cuboid_side=(0.04, 0.12), cuboid_height=(0.12, 0.25),
+                                  cylinder_radius=(0.03, 0.06), cylinder_height=(0.15, 0.30),
+                                  cylinder_fraction=0.35, prism_fraction=0.5)
+#: Named distributions (``laxray scene --occluder-set``).
+OCCLUDER_SETS = {"paper": PAPER_OCCLUDERS, "held-out": HELD_OUT_OCCLUDERS}
+
+
+def _uniform(rng: np.random.Generator, lo_hi: tuple[float, float]) -> float:
+    lo, hi = lo_hi
+    return float(lo) if lo == hi else float(rng.uniform(lo, hi))
+
+
+def _random_occluder(rng: np.random.Generator, body_id: int, spec: OccluderSpec,
                      ) -> tuple[str, dict]:
-    if rng.random() < cylinder_fraction:
-        r = rng.uniform(*CYLINDER_RADIUS)
-        h = rng.uniform(*CYLINDER_HEIGHT)
+    if rng.random() < spec.cylinder_fraction:
+        r = rng.uniform(*spec.cylinder_radius)
+        h = rng.uniform(*spec.cylinder_height)
         return "cylinder", {"radius": r, "height": h}
-    s = rng.uniform(*CUBOID_SIDE)
+    if spec.prism_fraction > 0 and rng.random() < spec.prism_fraction:
+        radius = rng.uniform(*spec.prism_radius)
+        n = int(rng.integers(spec.prism_vertices[0], spec.prism_vertices[1] + 1))
+        # vertices on a circle at increasing angles, none more than half a turn apart: convex
+        gaps = rng.uniform(0.5, 1.5, n)
+        angles = np.cumsum(gaps / gaps.sum() * 2 * math.pi) + rng.uniform(0, 2 * math.pi)
+        pts = tuple((float(radius * math.cos(a)), float(radius * math.sin(a))) for a in angles)
+        return "prism", {"local": pts, "height": _uniform(rng, spec.prism_height)}
+    s = rng.uniform(*spec.cuboid_side)
     yaw = rng.uniform(0.0, math.pi / 2)
-    return "box", {"size": (s, s), "yaw": yaw, "height": CUBOID_HEIGHT}
+    return "box", {"size": (s, s), "yaw": yaw, "height": _uniform(rng, spec.cuboid_height)}
 
 
 def _half_extent(kind: str, p: dict) -> tuple[float, float]:
     if kind == "cylinder":
         return p["radius"], p["radius"]
+    if kind == "prism":
+        return (max(abs(x) for x, _ in p["local"]), max(abs(y) for _, y in p["local"]))
     sx, sy = p["size"]
     c, s = abs(math.cos(p["yaw"])), abs(math.sin(p["yaw"]))
     return 0.5 * (sx * c + sy * s), 0.5 * (sx * s + sy * c)
@@ -91,8 +165,13 @@ def _place(rng: np.random.Generator, shelf: Shelf, margin: float, kind: str, p: 
         return None
     for _ in range(tries):
         center = (float(rng.uniform(xlo, xhi)), float(rng.uniform(ylo, yhi)))
-        body = Body(body_id, kind, float(p["height"]), center=center, color=color,
-                    size=p.get("size"), yaw=float(p.get("yaw", 0.0)), radius=p.get("radius"))
+        if kind == "prism":
+            foot = tuple((center[0] + x, center[1] + y) for x, y in p["local"])
+            body = Body(body_id, kind, float(p["height"]), footprint=foot, color=color)
+        else:
+            body = Body(body_id, kind, float(p["height"]), center=center, color=color,
+                        size=p.get("size"), yaw=float(p.get("yaw", 0.0)),
+                        radius=p.get("radius"))
         ok = True
         bx0, by0, bx1, by1 = body.shape.bounds
         for o in others:
@@ -113,7 +192,8 @@ def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None =
                    target_size: tuple[float, float, float] = TARGET_SIZE,
                    target_aspect: str | float | None = None, max_visible: float = 0.0,
                    camera_jitter: bool = False, blade: Blade | None = None,
-                   cylinder_fraction: float = 0.5, max_layouts: int = 4000) -> Scene:
+                   cylinder_fraction: float = 0.5, max_layouts: int = 4000,
+                   occluders: OccluderSpec | None = None) -> Scene:
     """Draw a random shelf scene with a hidden target.
 
     Parameters
@@ -139,9 +219,12 @@ def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None =
     blade : Blade, optional
         Its thickness is the clearance kept from the walls.
     cylinder_fraction : float
-        Probability that an occluder is a cylinder.
+        Probability that an occluder is a cylinder (with the paper's distribution).
     max_layouts : int
         Occluder layouts tried in all before giving up.
+    occluders : OccluderSpec, optional
+        The occluder distribution (default :data:`PAPER_OCCLUDERS` with ``cylinder_fraction``;
+        :data:`HELD_OUT_OCCLUDERS` adds prisms and taller, wider bodies).
 
     Returns
     -------
@@ -164,6 +247,8 @@ def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None =
                          "use max_visible=1 for a scene with no occluders")
     shelf = shelf or Shelf()
     blade = blade or Blade()
+    spec = occluders if occluders is not None else replace(
+        PAPER_OCCLUDERS, cylinder_fraction=cylinder_fraction)
     rng = np.random.default_rng(seed)
     cam = camera or Camera.default(shelf.width, shelf.depth, shelf.height)
     if camera_jitter:
@@ -188,7 +273,7 @@ def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None =
             layouts += 1
             bodies: list[Body] = [target]
             for i in range(1, n_occluders + 1):
-                kind, p = _random_occluder(rng, i, cylinder_fraction)
+                kind, p = _random_occluder(rng, i, spec)
                 b = _place(rng, shelf, margin, kind, p, i, default_color(i), bodies, 50)
                 if b is None:
                     break
