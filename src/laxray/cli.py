@@ -693,8 +693,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_search)
 
     from .bench.command import add_parser as add_benchmark
+    from .learn.command import add_parser as add_dataset
 
     add_benchmark(sub)
+    add_dataset(sub)
     return parser
 
 
@@ -718,7 +720,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
-              "occupancy, search, benchmark "
+              "occupancy, search, benchmark, dataset "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:

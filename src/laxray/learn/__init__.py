@@ -1,0 +1,1 @@
+"""Learned occupancy: training data from FOSS (the network itself needs the ``learn`` extra)."""
