@@ -18,8 +18,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "dataset", help="make training data for learned occupancy",
         description="Generate FOSS scenes (2-8 occluders, the five cuboid targets of aspect "
-                    "1:2 to 4:1, half of the scenes with the target hidden), render each from "
-                    "VIEWS random camera poses, and label every image with its exact "
+                    "1:2 to 4:1), render each from VIEWS random camera poses (about half of "
+                    "the images with the target hidden), and label every image with its exact "
                     "occupancy. Writes compressed shards and OUT/manifest.json; the same "
                     "command gives the same data, and a rerun completes an interrupted one. "
                     "The test split uses other occluders (prisms, taller and wider bodies).")

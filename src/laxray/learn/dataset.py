@@ -2,9 +2,10 @@
 
 A dataset is a folder of compressed NumPy shards and a ``manifest.json``. Scene ``i`` of a split
 is drawn from ``SeedSequence([seed, split code, i])``: 2 to 8 occluders, one of the five cuboid
-targets of Section IV-A (aspect 1:2, 1:1, 2:1, 3:1, 4:1, in turn), the target fully hidden in
-even scenes and at any visibility in odd ones, then ``views`` random camera poses around the
-default one (the paper's 5). The ``train`` and ``val`` splits use the paper's occluders; the
+targets of Section IV-A (aspect 1:2, 1:1, 2:1, 3:1, 4:1, in turn), the target fully hidden from
+the default camera in 70 % of the scenes (at any visibility in the others), then ``views``
+random camera poses around the default one (the paper's 5): about half of the images show no
+part of the target. The ``train`` and ``val`` splits use the paper's occluders; the
 ``test`` split uses :data:`~laxray.sim.HELD_OUT_OCCLUDERS` (prisms, taller and wider bodies), so
 that generalisation is measured on scenes unlike the training ones.
 
@@ -36,6 +37,9 @@ import numpy as np
 
 ASPECTS = ("1:2", "1:1", "2:1", "3:1", "4:1")
 SPLITS = {"train": 0, "val": 1, "test": 2}
+#: Share of scenes drawn with the target hidden from the default camera; the random camera
+#: poses uncover some of them, and about half of all images end with the target fully hidden.
+HIDDEN_SCENES = 0.7
 FORMAT = "laxray-occupancy-dataset"
 VERSION = 1
 
@@ -78,13 +82,14 @@ def scene_samples(spec: DatasetSpec, index: int) -> list[dict[str, Any]]:
     from ..sim import HELD_OUT_OCCLUDERS, PAPER_OCCLUDERS, generate_scene
 
     ss = np.random.SeedSequence([int(spec.seed), SPLITS[spec.split], int(index)])
-    scene_ss, view_ss = ss.spawn(2)
+    choice_ss, scene_ss, view_ss = ss.spawn(3)
+    choice = np.random.default_rng(choice_ss)
+    n = int(choice.integers(spec.min_occluders, spec.max_occluders + 1))
+    hidden = bool(choice.random() < HIDDEN_SCENES)
     rng = np.random.default_rng(view_ss)
-    n = int(np.random.default_rng(scene_ss).integers(spec.min_occluders,
-                                                     spec.max_occluders + 1))
     occluders = HELD_OUT_OCCLUDERS if spec.split == "test" else PAPER_OCCLUDERS
     scene = generate_scene(n, scene_ss, target_aspect=ASPECTS[index % len(ASPECTS)],
-                           max_visible=0.0 if index % 2 == 0 else 1.0, occluders=occluders)
+                           max_visible=0.0 if hidden else 1.0, occluders=occluders)
     shelf = scene.shelf
     hw = shelf.width / 2
     floor = np.array([[-hw, 0, 0], [hw, 0, 0], [-hw, shelf.depth, 0], [hw, shelf.depth, 0]])
