@@ -99,3 +99,15 @@ def test_spec_refuses_bad_values() -> None:
         DatasetSpec(split="dev")
     with pytest.raises(ValueError, match="scenes"):
         DatasetSpec(scenes=0)
+
+
+def test_ray_gives_the_same_shards(small: Path, tmp_path: Path) -> None:
+    ray = pytest.importorskip("ray")
+    try:
+        make_dataset(tmp_path, SMALL, backend="ray")
+    finally:
+        ray.shutdown()
+    for name in ("train-00000.npz", "train-00001.npz"):
+        a, b = load_shard(small / name), load_shard(tmp_path / name)
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key])
