@@ -61,7 +61,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  clearance: float = 0.005, min_distance: float = 0.01,
                  max_distance: float = 0.3, touch: float = 0.02, max_group: int = 3,
                  fractions: tuple[float, ...] = (1.0, 0.5), sweep: bool = False,
-                 ) -> list[Action]:
+                 wall_margin: float = 0.0) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -83,6 +83,9 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         Most bodies in one push.
     fractions : tuple of float
         Distances offered, as shares of the longest feasible one.
+    wall_margin : float
+        Room left between a body pushed towards a wall and the wall, metres (a blade's width
+        and its clearances, 0.02, keeps the body pushable back).
     sweep : bool
         Also offer, for every body and direction, the push all the way: the blade goes on
         until the row it pushes (every seen body met in turn) is packed against the wall, or
@@ -133,7 +136,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                     closing += max(gap, 0.0)
                     last = by_label[who]
                     continue
-                room = min(gap, wall) - clearance
+                room = min(gap, wall - wall_margin) - clearance
                 if who > 0 and gap < wall and gap < touch:
                     room = -math.inf  # a longer row than max_group: not planned
                 break

@@ -19,9 +19,10 @@ probability that the target will be at least ``success`` visible.
   push that merely keeps it available. Below the root only the ``beam`` pushes of highest
   ``R`` are expanded.
 * **Pushes.** The paper's candidates and more (:func:`~laxray.policy.options.push_options`):
-  a body touching another is pushed together with it (up to three bodies), and the blade goes
-  in less deep where a neighbour blocks its usual way in. A push that would cover the visible
-  part of the target more is taken only when no other is left.
+  a body touching another is pushed together with it (up to three bodies), the blade goes in
+  less deep where a neighbour blocks its usual way in, and a body pushed towards a wall stops
+  a blade's width (plus clearances, 0.02 m) short of it, so that it can be pushed back. A push
+  that would cover the visible part of the target more is taken only when no other is left.
 
 Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share
 of the surviving poses, then to the longer push. Three further ideas are options, off by
@@ -151,7 +152,7 @@ class Reveal(Policy):
         Metres by which the target may lie behind the predicted surface and still be seen.
     discount : float
         Weight of a reveal one push later against one now, in (0, 1].
-    chains, fractions, insertions, sweep
+    chains, fractions, insertions, sweep, wall_margin
         Passed to :func:`~laxray.policy.options.push_options` (``chains=False`` plans one body
         per push, as the paper does; ``fractions=(1.0, 0.5)`` also offers every push at half
         its length; ``insertions=(0.5,)`` one blade depth).
@@ -170,7 +171,7 @@ class Reveal(Policy):
                  depth_tol: float = 0.005, discount: float = 0.8, chains: bool = True,
                  fractions: tuple[float, ...] = (1.0,),
                  insertions: tuple[float, ...] = (0.5, 0.2), memory: bool = True,
-                 collisions: bool = False, sweep: bool = False,
+                 collisions: bool = False, sweep: bool = False, wall_margin: float = 0.02,
                  last_resort: bool = True) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -189,6 +190,7 @@ class Reveal(Policy):
         self.memory = memory
         self.collisions = collisions
         self.sweep = sweep
+        self.wall_margin = float(wall_margin)
         self.last_resort = last_resort
         self.name = "reveal" if horizon == 2 else f"reveal-{self.horizon}"
         self.reset()
@@ -202,7 +204,7 @@ class Reveal(Policy):
         """The widened push set."""
         return push_options(obs, views, max_group=3 if self.chains else 1,
                             fractions=self.fractions, insertions=self.insertions,
-                            sweep=self.sweep)
+                            sweep=self.sweep, wall_margin=self.wall_margin)
 
     def _occupancy(self) -> ExactOccupancy:
         perception = getattr(self, "perception", None)
