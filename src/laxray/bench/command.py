@@ -67,6 +67,16 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="history fusion (default: the paper's min)")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"result folder (default {DEFAULT_OUT})")
+    add_run_options(p)
+    p.set_defaults(func=cmd_benchmark)
+    return p
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    """``--workers``, ``--backend``, ``--address`` and ``--no-progress``, for every command
+    that runs in parallel locally or on Ray."""
+    from ..cli import _grid_count as _positive_int
+
     p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
                    help="local worker processes (default: one per core)")
     p.add_argument("--backend", choices=("local", "ray"), default="local",
@@ -74,8 +84,17 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--address", default=None,
                    help="Ray cluster address (with --backend ray; default: start a local Ray)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_benchmark)
-    return p
+
+
+def check_run_options(args: argparse.Namespace) -> None:
+    """Refuse ``--backend ray`` without Ray and ``--address`` without ``--backend ray``."""
+    from ..cli import CLIError
+    from . import ray_available
+
+    if args.backend == "ray" and not ray_available():
+        raise CLIError("--backend ray needs Ray: pip install 'laxray[ray]'")
+    if args.address and args.backend != "ray":
+        raise CLIError("--address is for --backend ray")
 
 
 def _check_out(folder: Path) -> None:
@@ -99,12 +118,9 @@ def _check_out(folder: Path) -> None:
 def cmd_benchmark(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table."""
     from ..cli import CLIError
-    from . import EpisodeFailed, Interrupted, benchmark, ray_available
+    from . import EpisodeFailed, Interrupted, benchmark
 
-    if args.backend == "ray" and not ray_available():
-        raise CLIError("--backend ray needs Ray: pip install 'laxray[ray]'")
-    if args.address and args.backend != "ray":
-        raise CLIError("--address is for --backend ray")
+    check_run_options(args)
     if args.quick and args.scenes is not None:
         raise CLIError("give either --quick or --scenes")
     scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)

@@ -207,13 +207,20 @@ def ray_available() -> bool:
     return importlib.util.find_spec("ray") is not None
 
 
-def _run_ray(todo: list[Task], store: ResultStore, address: str | None,
-             progress: Callable[[dict[str, Any]], None] | None) -> int:
-    import ray  # the optional extra: imported only when asked for
+def start_ray(address: str | None = None):  # noqa: ANN201 - the optional ray module
+    """Import Ray (the optional extra, only when asked for) and connect to ``address``, or
+    start a local Ray; returns the ``ray`` module."""
+    import ray
 
     if not ray.is_initialized():
         ray.init(address=address, ignore_reinit_error=True, include_dashboard=False,
                  log_to_driver=False, configure_logging=False)
+    return ray
+
+
+def _run_ray(todo: list[Task], store: ResultStore, address: str | None,
+             progress: Callable[[dict[str, Any]], None] | None) -> int:
+    ray = start_ray(address)
     remote = ray.remote(run_task)
     by_ref = {remote.remote(t): t for t in todo}
     refs = list(by_ref)

@@ -12,6 +12,7 @@ DEFAULT_OUT = "laxray-data"
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``dataset`` to the ``laxray`` subcommands."""
+    from ..bench.command import add_run_options
     from ..cli import _grid_count as _positive_int
     from ..cli import _seed
 
@@ -34,12 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="camera poses per scene (default 5, as the paper)")
     p.add_argument("--shard-size", type=_positive_int, default=16, metavar="N",
                    help="scenes per shard file (default 16)")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local",
-                   help="local process pool (default) or Ray tasks")
-    p.add_argument("--address", default=None, help="Ray cluster address (with --backend ray)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_run_options(p)
     p.set_defaults(func=cmd_dataset)
     return p
 
@@ -48,15 +44,11 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     """Make (or complete) the dataset and say where it went."""
     import os
 
-    from ..bench import ray_available
-    from ..bench.command import _check_out
+    from ..bench.command import _check_out, check_run_options
     from ..cli import CLIError
     from .dataset import DatasetSpec, _check_existing, make_dataset
 
-    if args.backend == "ray" and not ray_available():
-        raise CLIError("--backend ray needs Ray: pip install 'laxray[ray]'")
-    if args.address and args.backend != "ray":
-        raise CLIError("--address is for --backend ray")
+    check_run_options(args)
     folder = Path(args.out)
     _check_out(folder)
     spec = DatasetSpec(args.split, args.scenes, args.seed, args.views, args.shard_size)

@@ -194,11 +194,9 @@ def make_dataset(out: str | os.PathLike, spec: DatasetSpec, workers: int = 1,
             progress(n)
 
     if backend == "ray":
-        import ray  # the optional extra
+        from ..bench.runner import start_ray
 
-        if not ray.is_initialized():
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                     configure_logging=False)
+        ray = start_ray(address)
         remote = ray.remote(_shard_job)
         refs = [remote.remote((spec, k)) for k in todo]
         while refs:
