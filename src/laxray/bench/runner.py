@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -207,7 +208,7 @@ def ray_available() -> bool:
     return importlib.util.find_spec("ray") is not None
 
 
-def start_ray(address: str | None = None):  # noqa: ANN201 - the optional ray module
+def start_ray(address: str | None = None) -> ModuleType:
     """Import Ray (the optional extra, only when asked for) and connect to ``address``, or
     start a local Ray; returns the ``ray`` module."""
     import ray

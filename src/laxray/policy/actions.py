@@ -188,6 +188,18 @@ def world_points(obs: Observation) -> np.ndarray:
     return obs.camera.position + obs.depth.ravel()[:, None].astype(float) * _rays(obs)
 
 
+def seen_points(obs: Observation, views: list[BodyView]) -> tuple[np.ndarray, np.ndarray]:
+    """Every seen object point and its owner: the body's label, -1 for the target."""
+    pts = [v.points for v in views]
+    owner = [np.full(len(v.points), v.label) for v in views]
+    if obs.target_mask.any():
+        tp = world_points(obs)[obs.target_mask.ravel()]
+        tp = tp[np.isfinite(tp).all(axis=1)]
+        pts.append(tp)
+        owner.append(np.full(len(tp), -1))
+    return np.concatenate(pts), np.concatenate(owner)
+
+
 def candidates(obs: Observation, blade: BladeSpec = BladeSpec(), insertion: float = 0.5,
                clearance: float = 0.005, min_distance: float = 0.01,
                max_distance: float = 0.3, views: list[BodyView] | None = None) -> list[Action]:
@@ -217,13 +229,7 @@ def candidates(obs: Observation, blade: BladeSpec = BladeSpec(), insertion: floa
         return []
     hw = obs.shelf.width / 2
     # every seen object point (occluders and the target), for obstacles and the blade's way in
-    pts_all = np.concatenate([v.points for v in views])
-    owner = np.concatenate([np.full(len(v.points), v.label) for v in views])
-    if obs.target_mask.any():
-        tp = world_points(obs)[obs.target_mask.ravel()]
-        tp = tp[np.isfinite(tp).all(axis=1)]
-        pts_all = np.concatenate([pts_all, tp])
-        owner = np.concatenate([owner, np.full(len(tp), -1)])
+    pts_all, owner = seen_points(obs, views)
     out = []
     t2 = blade.thickness / 2
     for v in views:

@@ -21,19 +21,7 @@ import math
 import numpy as np
 
 from ..observation import Observation
-from .actions import DIRECTIONS, Action, BladeSpec, BodyView, body_views, world_points
-
-
-def _seen_points(obs: Observation, views: list[BodyView]) -> tuple[np.ndarray, np.ndarray]:
-    """Every seen object point and its owner label (-1 for the target)."""
-    pts = [v.points for v in views]
-    owner = [np.full(len(v.points), v.label) for v in views]
-    if obs.target_mask.any():
-        tp = world_points(obs)[obs.target_mask.ravel()]
-        tp = tp[np.isfinite(tp).all(axis=1)]
-        pts.append(tp)
-        owner.append(np.full(len(tp), -1))
-    return np.concatenate(pts), np.concatenate(owner)
+from .actions import DIRECTIONS, Action, BladeSpec, BodyView, body_views, seen_points
 
 
 def _nearest_ahead(pts: np.ndarray, owner: np.ndarray, v: BodyView, direction: str,
@@ -101,7 +89,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         return []
     blade = blade or BladeSpec()
     by_label = {v.label: v for v in views}
-    pts, owner = _seen_points(obs, views)
+    pts, owner = seen_points(obs, views)
     hw = obs.shelf.width / 2
     t2 = blade.thickness / 2
     out: list[Action] = []

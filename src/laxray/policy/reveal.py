@@ -37,7 +37,7 @@ import numba as nb
 import numpy as np
 
 from ..observation import Observation
-from ..perception.belief import Belief, ExactPerception
+from ..perception.belief import Belief, ExactPerception, Perception
 from ..perception.occupancy import ExactOccupancy, PoseTable
 from .actions import Action, BodyView, body_views, predict
 from .base import Policy, register
@@ -195,7 +195,7 @@ class Reveal(Policy):
         self.name = "reveal" if horizon == 2 else f"reveal-{self.horizon}"
         self.reset()
 
-    def reset(self, perception=None) -> None:
+    def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode."""
         super().reset(perception)
         self._alive: np.ndarray | None = None
@@ -207,9 +207,8 @@ class Reveal(Policy):
                             sweep=self.sweep, wall_margin=self.wall_margin)
 
     def _occupancy(self) -> ExactOccupancy:
-        perception = getattr(self, "perception", None)
-        if isinstance(perception, ExactPerception):
-            return perception.occupancy
+        if isinstance(self.perception, ExactPerception):
+            return self.perception.occupancy
         return ExactOccupancy()
 
     def surviving(self, obs: Observation) -> tuple[PoseTable, np.ndarray]:
@@ -227,29 +226,42 @@ class Reveal(Policy):
         return table, np.flatnonzero(alive).astype(np.int64)
 
     def _scored(self, obs: Observation, table: PoseTable, poses: np.ndarray,
-                actions: list[Action], views: list[BodyView], covering: bool = False,
+                actions: list[Action], views: list[BodyView], fallback: bool = False,
                 ) -> list[tuple[float, float, Action, Observation, np.ndarray]]:
-        """``(R, expected share, action, prediction, revealed)`` per push, best first
-        (pushes that would cover the visible target more only with ``covering``)."""
+        """``(R, expected share, action, prediction, revealed)`` per push, best first.
+
+        Pushes that would cover the visible target more are left out; with ``fallback`` they
+        are what is returned when every push would.
+        """
         by_label = {v.label: v for v in views}
-        out = []
+        out, covering = [], []
         for a in actions:
             pred = predict(obs, a, by_label[a.label])
-            if not covering and covers_target(obs, pred):
+            if covers_target(obs, pred):
+                if fallback:
+                    covering.append((a, pred))
                 continue
-            shares = _visible_shares(table.index, table.depth, table.start, poses,
-                                     np.ascontiguousarray(pred.depth, np.float32).ravel(),
-                                     self.depth_tol)
-            revealed = shares >= self.success
-            if self.collisions and len(poses):
-                # a target standing in the push's way would stop it: not revealed so
-                hit = _collisions(table.poses, poses, obs.target_size[0] / 2,
-                                  obs.target_size[1] / 2, push_sweep(obs, a, by_label))
-                revealed &= ~hit
-            r = float(revealed.mean()) if len(poses) else 0.0
-            out.append((r, float(shares.mean()) if len(poses) else 0.0, a, pred, revealed))
+            out.append(self._score(obs, table, poses, a, pred, by_label))
+        if not out:
+            out = [self._score(obs, table, poses, a, pred, by_label) for a, pred in covering]
         out.sort(key=lambda s: (-s[0], -s[1], -s[2].distance, s[2].label, s[2].direction))
         return out
+
+    def _score(self, obs: Observation, table: PoseTable, poses: np.ndarray, a: Action,
+               pred: Observation, by_label: dict[int, BodyView],
+               ) -> tuple[float, float, Action, Observation, np.ndarray]:
+        """``(R, expected share, action, prediction, revealed)`` of one predicted push."""
+        shares = _visible_shares(table.index, table.depth, table.start, poses,
+                                 np.ascontiguousarray(pred.depth, np.float32).ravel(),
+                                 self.depth_tol)
+        revealed = shares >= self.success
+        if self.collisions and len(poses):
+            # a target standing in the push's way would stop it: not revealed so
+            hit = _collisions(table.poses, poses, obs.target_size[0] / 2,
+                              obs.target_size[1] / 2, push_sweep(obs, a, by_label))
+            revealed &= ~hit
+        r = float(revealed.mean()) if len(poses) else 0.0
+        return r, float(shares.mean()) if len(poses) else 0.0, a, pred, revealed
 
     def _value(self, obs: Observation, table: PoseTable, poses: np.ndarray, depth: int) -> float:
         if len(poses) == 0:
@@ -273,11 +285,9 @@ class Reveal(Policy):
                views: list[BodyView]) -> Action | None:
         """The first push of the plan most likely to reveal the target."""
         table, poses = self.surviving(obs)
-        scored = self._scored(obs, table, poses, actions, views)
-        if not scored and self.last_resort:
-            # every push would hide more of the target: rather than give up, take the best
-            # of them (it may open the way for the next)
-            scored = self._scored(obs, table, poses, actions, views, covering=True)
+        # with last_resort, when every push would hide more of the target, take the best of
+        # them rather than give up (it may open the way for the next)
+        scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort)
         if not scored:
             return None
         if self.horizon == 1:
@@ -285,7 +295,7 @@ class Reveal(Policy):
         best, best_key = None, None
         for i, (r, soft, a, pred, revealed) in enumerate(scored):
             later = 0.0
-            if r < 1.0 - 1e-12 and i < max(self.beam, 1) * 2:
+            if r < 1.0 - 1e-12 and i < 2 * self.beam:
                 later = self._value(pred, table, poses[~revealed], self.horizon - 1)
             key = (r + self.discount * (1.0 - r) * later, r, soft)
             if best_key is None or key > best_key:
