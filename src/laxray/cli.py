@@ -173,6 +173,30 @@ def _perception(text: str) -> str:
     return text.lower()
 
 
+def add_perception_options(p: argparse.ArgumentParser) -> None:
+    """``--perception`` and ``--weights`` (shared by occupancy, search and benchmark)."""
+    p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
+                   help="occupancy model: exact (pose enumeration; the default) or learned "
+                        "(the occupancy network; needs torch: pip install 'laxray[learn]')")
+    p.add_argument("--weights", default=None, metavar="FILE",
+                   help="network weights for --perception learned (default: the ones shipped "
+                        "with laxray)")
+
+
+def make_cli_perception(args: argparse.Namespace, fusion: str = "min"):
+    """The perception ``--perception``/``--weights`` ask for, built now (before long work), with
+    a missing torch or a bad weights file reported as a :class:`CLIError`."""
+    from .learn import TorchMissing
+    from .search import make_perception
+
+    if args.weights is not None and args.perception != "learned":
+        raise CLIError("--weights is for --perception learned")
+    try:
+        return make_perception(args.perception, fusion, args.weights)
+    except (TorchMissing, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+
+
 def _grid_spec(values: Sequence[int] | None):
     """The ``GridSpec`` of ``--grid NX NY NROT`` (the default enumeration when not given)."""
     from .perception.occupancy import DEFAULT_GRID, GridSpec
@@ -411,7 +435,8 @@ def _occupancy_npz(p, P, obs, entropy: float, grid) -> bytes:  # noqa: N803
         depth=obs.depth,
         target_mask=obs.target_mask,
         entropy=np.array(entropy),
-        grid=np.array([grid.nx, grid.ny, grid.nrot]),
+        perception=np.array("exact" if grid is not None else "learned"),
+        **({} if grid is None else {"grid": np.array([grid.nx, grid.ny, grid.nrot])}),
     )
     return buf.getvalue()
 
@@ -425,6 +450,9 @@ def _cmd_occupancy(args: argparse.Namespace) -> int:
                        "give the .npz file name")
     if png.is_dir():
         raise CLIError(f"{png}, the picture written beside {out}, is a folder")
+    learned = args.perception == "learned"
+    if learned and args.grid is not None:
+        raise CLIError("--grid is for --perception exact (the network has no pose grid)")
     scene = _load_scene(args.scene)
 
     from .perception.belief import ExactPerception, entropy
@@ -432,10 +460,14 @@ def _cmd_occupancy(args: argparse.Namespace) -> int:
     from .render import render
     from .viz import occupancy_figure
 
+    perception = (make_cli_perception(args) if learned
+                  else ExactPerception(occupancy=ExactOccupancy(grid=grid)))
     obs = render(scene).without_truth()
-    belief = ExactPerception(occupancy=ExactOccupancy(grid=grid)).update(obs)
+    belief = perception.update(obs)
     p = belief.p
     if not float(p.sum()) > 0:
+        if learned:
+            raise CLIError("the network puts no mass anywhere in the image: nothing to write")
         raise CLIError(f"no target pose on the {grid.nx} x {grid.ny} x {grid.nrot} grid covers "
                        "any pixel of the image: nothing to write")
     P = belief.P_normalised  # noqa: N806 - one observation: the normalised column sums of p
@@ -443,9 +475,10 @@ def _cmd_occupancy(args: argparse.Namespace) -> int:
     kept = int(belief.alive.sum()) if belief.alive is not None else None
 
     old_npz = _old_content(out)
-    _write_bytes(out, _occupancy_npz(p, P, obs, c, grid))
-    title = (f"{Path(args.scene).name}: target occupancy on a {grid.nx} x {grid.ny} x "
-             f"{grid.nrot} pose grid, entropy of P = {c:.3f} nats")
+    _write_bytes(out, _occupancy_npz(p, P, obs, c, None if learned else grid))
+    how = ("learned occupancy" if learned else
+           f"target occupancy on a {grid.nx} x {grid.ny} x {grid.nrot} pose grid")
+    title = f"{Path(args.scene).name}: {how}, entropy of P = {c:.3f} nats"
     try:
         occupancy_figure(obs, p, P, png, title=title)
     except OSError as exc:
@@ -456,8 +489,9 @@ def _cmd_occupancy(args: argparse.Namespace) -> int:
         raise
     h, w = p.shape
     poses = f", {kept} of {grid.size} poses consistent" if kept is not None else ""
-    print(f"wrote {out}: p ({w} x {h}), P ({w} columns), depth, target_mask; "
-          f"grid {grid.nx} x {grid.ny} x {grid.nrot}{poses}")
+    what = ("learned perception" if learned
+            else f"grid {grid.nx} x {grid.ny} x {grid.nrot}{poses}")
+    print(f"wrote {out}: p ({w} x {h}), P ({w} columns), depth, target_mask; {what}")
     print(f"wrote {png}")
     print(f"entropy of P: {c:.4f} nats")
     return 0
@@ -472,7 +506,8 @@ def _cmd_search(args: argparse.Namespace) -> int:
     scene = _load_scene(args.scene)
     from .search import search
 
-    episode = search(scene, args.policy, args.perception, max_steps=args.max_steps,
+    perception = make_cli_perception(args, args.fusion)
+    episode = search(scene, args.policy, perception, max_steps=args.max_steps,
                      success=args.success, fusion=args.fusion)
     if args.json:
         print(json.dumps(episode.to_dict(), default=_json_default))
@@ -657,8 +692,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "depth image with P along its bottom edge, and p over the RGB image. "
                     "Prints the entropy of P.")
     p.add_argument("scene", metavar="SCENE.json", help="scene file to observe")
-    p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
-                   help="occupancy model: exact (pose enumeration; the default)")
+    add_perception_options(p)
     p.add_argument("--grid", type=_grid_count, nargs=3, metavar=("NX", "NY", "NROT"),
                    default=None,
                    help="target poses across the shelf, into it, and rotations (default: the "
@@ -679,8 +713,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="default (the best policy here: reveal), reveal or reveal-N (its "
                         "lookahead N >= 1), or the paper's uniform, dar, der-N for any N >= 1 "
                         "(der-1, der-2, der-3, ...; the lookahead's cost grows quickly with N)")
-    p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
-                   help="occupancy model: exact (pose enumeration; the default)")
+    add_perception_options(p)
     p.add_argument("--fusion", choices=("min", "poses"), default="min",
                    help="history fusion: the paper's pixel-wise min (default) or the exact "
                         "pose-set intersection")
@@ -694,9 +727,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .bench.command import add_parser as add_benchmark
     from .learn.command import add_parser as add_dataset
+    from .learn.command import add_train_parsers
 
     add_benchmark(sub)
     add_dataset(sub)
+    add_train_parsers(sub)
     return parser
 
 
@@ -713,6 +748,7 @@ def main(argv: list[str] | None = None) -> int:
     int
         0 on success, 2 on a bad argument or a bad input (the message is on stderr).
     """
+    from .learn import TorchMissing
     from .scene import SceneError
 
     parser = build_parser()
@@ -720,7 +756,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
-              "occupancy, search, benchmark, dataset "
+              "occupancy, search, benchmark, dataset, train, evaluate "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:
@@ -733,7 +769,7 @@ def main(argv: list[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else 0
     try:
         return args.func(args)
-    except (CLIError, SceneError) as exc:
+    except (CLIError, SceneError, TorchMissing) as exc:
         print(f"laxray: error: {exc}", file=sys.stderr)
     except ValueError as exc:  # e.g. a push the physics refuses to consider
         print(f"laxray: error: {exc}", file=sys.stderr)

@@ -18,7 +18,7 @@ from .render import render, visible_fraction
 from .scene import Scene
 from .sim.physics import Blade, push
 
-PERCEPTIONS = ("exact",)
+PERCEPTIONS = ("exact", "learned")
 
 
 @dataclass
@@ -80,18 +80,35 @@ class Episode:
         return asdict(self)
 
 
-def make_perception(perception: str | Perception = "exact", fusion: str = "min") -> Perception:
-    """A perception by name (``"exact"``), or the object itself."""
+def make_perception(perception: str | Perception = "exact", fusion: str = "min",
+                    weights: str | None = None) -> Perception:
+    """A perception by name, or the object itself.
+
+    ``"exact"``: pose enumeration (either fusion). ``"learned"``: the occupancy network
+    (``weights``, default the shipped ones; min-fusion only; needs torch); ``"learned:PATH"``
+    names the weights in the string (as the benchmark records it).
+    """
     if not isinstance(perception, str):
         return perception
+    if perception.startswith("learned:"):
+        perception, weights = "learned", perception.split(":", 1)[1]
     if perception == "exact":
+        if weights is not None:
+            raise ValueError("a weights file is for learned perception, not exact")
         return ExactPerception(fusion=fusion)
+    if perception == "learned":
+        if fusion != "min":
+            raise ValueError(f"learned perception fuses with min only (the network gives no "
+                             f"pose set for {fusion!r} fusion)")
+        from .perception.learned import LearnedPerception
+
+        return LearnedPerception(weights)
     raise ValueError(f"unknown perception {perception!r} (known: {', '.join(PERCEPTIONS)})")
 
 
 def search(scene: Scene, policy: str | Policy = "default", perception: str | Perception = "exact",
            max_steps: int = 10, success: float = 0.9, fusion: str = "min",
-           blade: Blade | None = None) -> Episode:
+           blade: Blade | None = None, weights: str | None = None) -> Episode:
     """Search for the target by pushing occluders.
 
     Parameters
@@ -102,7 +119,8 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
         ``default`` (the best policy here, ``reveal``), ``reveal-<n>``, the paper's
         ``uniform``, ``dar``, ``der-1``, ``der-2``, ``der-3`` (any ``der-<n>``), or an object.
     perception : str or Perception
-        ``"exact"`` (pose enumeration) or a perception object.
+        ``"exact"`` (pose enumeration), ``"learned"`` (the occupancy network) or a
+        perception object.
     max_steps : int
         Push budget.
     success : float
@@ -111,6 +129,8 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
         History fusion for the named perception.
     blade : Blade, optional
         The simulated blade.
+    weights : str, optional
+        Weights file for ``perception="learned"`` (default: the shipped network).
 
     Returns
     -------
@@ -121,14 +141,15 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
     if not 0.0 < success <= 1.0:
         raise ValueError(f"success threshold must be in (0, 1], got {success}")
     pol = make_policy(policy)
-    perc = make_perception(perception, fusion)
+    perc = make_perception(perception, fusion, weights)
     pol.reset(perc)
     blade = blade or Blade()
     vf = visible_fraction(scene)
     obs = render(scene).without_truth()
     belief = perc.update(obs)
     episode = Episode(False, 0, [], [], "budget", vf, belief.entropy, pol.name,
-                      perception if isinstance(perception, str) else type(perception).__name__)
+                      perception if isinstance(perception, str)
+                      else getattr(perception, "name", type(perception).__name__))
     if vf >= success:
         episode.success, episode.end = True, "revealed"
         return episode

@@ -38,7 +38,7 @@ def _bench_policy(text: str) -> str:
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``benchmark`` to the ``laxray`` subcommands."""
     from ..cli import _grid_count as _positive_int
-    from ..cli import _perception, _seed
+    from ..cli import _seed, add_perception_options
 
     p = sub.add_parser(
         "benchmark", help="reproduce the paper's Table I (resumable, parallel)",
@@ -61,8 +61,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         "der-3, then reveal, the best policy here (also called default), and "
                         "oracle, the reference planner that sees the true scene)")
     p.add_argument("--seed", type=_seed, default=0, help="root seed of the scenes (default 0)")
-    p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
-                   help="occupancy model: exact (default)")
+    add_perception_options(p)
     p.add_argument("--fusion", choices=("min", "poses"), default="min",
                    help="history fusion (default: the paper's min)")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
@@ -126,12 +125,19 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
     folder = Path(args.out)
     _check_out(folder)
+    perception = args.perception
+    if perception == "learned" or args.weights is not None:
+        from ..cli import make_cli_perception
+
+        make_cli_perception(args, args.fusion)  # torch and the weights, checked before any work
+        if args.weights is not None:
+            perception = f"learned:{Path(args.weights).resolve()}"
     policies = list(dict.fromkeys(args.policies))
     counts = list(dict.fromkeys(args.counts))
     command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["benchmark"] else \
         "laxray benchmark"
     try:
-        res = benchmark(folder, policies, counts, scenes, args.seed, args.perception,
+        res = benchmark(folder, policies, counts, scenes, args.seed, perception,
                         args.fusion, workers=args.workers, backend=args.backend,
                         address=args.address, progress=not args.no_progress, command=command)
     except Interrupted as exc:

@@ -80,3 +80,135 @@ def cmd_dataset(args: argparse.Namespace) -> int:
           f"target hidden) from {spec.scenes} {spec.split} scenes in "
           f"{len(manifest['shards'])} shards; manifest.json describes them")
     return 0
+
+
+def _data_folders(data: Path, val: str | None, test: str | None,
+                  ) -> tuple[Path, Path, Path | None]:
+    """The train, val and (optional) test folders of ``--data`` / ``--val`` / ``--test``."""
+    from ..cli import CLIError
+
+    if (data / "manifest.json").exists():
+        if val is None:
+            raise CLIError(f"{data} is one dataset split; give the validation split with --val "
+                           "(or pass a folder holding train/ and val/)")
+        return data, Path(val), Path(test) if test else None
+    if not (data / "train").is_dir():
+        raise CLIError(f"{data} holds neither a dataset (manifest.json) nor train/ and val/ "
+                       "folders; make them with laxray dataset --split train|val|test")
+    v = Path(val) if val else data / "val"
+    t = Path(test) if test else (data / "test" if (data / "test" / "manifest.json").exists()
+                                 else None)
+    return data / "train", v, t
+
+
+def add_train_parsers(sub: argparse._SubParsersAction) -> None:
+    """Add ``train`` and ``evaluate`` to the ``laxray`` subcommands."""
+    from ..cli import _grid_count as _positive_int
+    from ..cli import _seed
+
+    p = sub.add_parser(
+        "train", help="train the occupancy network on a dataset",
+        description="Train the occupancy network (a small U-Net, plain torch) on exact labels "
+                    "made by laxray dataset. DATA is a folder holding train/ and val/ (and "
+                    "optionally test/) dataset folders, or one split with --val naming the "
+                    "validation split. Validates every epoch (IoU, accuracy, IoU at 0.5, soft "
+                    "IoU), keeps the best epoch in OUT and a checkpoint in OUT.ckpt (continue "
+                    "with --resume), and evaluates the best epoch on the test split at the end. "
+                    "Needs torch: pip install 'laxray[learn]'.")
+    p.add_argument("--data", required=True, metavar="DIR", help="dataset folder (see above)")
+    p.add_argument("--val", default=None, metavar="DIR", help="validation split folder")
+    p.add_argument("--test", default=None, metavar="DIR", help="test split folder")
+    p.add_argument("--out", required=True, metavar="MODEL.pt", help="weights file to write")
+    p.add_argument("--epochs", type=_positive_int, default=12, metavar="N",
+                   help="passes over the training data (default %(default)s)")
+    p.add_argument("--batch-size", type=_positive_int, default=16, metavar="N",
+                   help="images per step (default %(default)s)")
+    p.add_argument("--lr", type=float, default=2e-3, help="peak learning rate (default 2e-3)")
+    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser(
+        "evaluate", help="measure an occupancy network on a dataset split",
+        description="X-RAY's metrics of a network on every image of a dataset split: IoU and "
+                    "accuracy of the maps binarised at 0.1 of their peak, IoU at 0.5, soft "
+                    "IoU, and the IoU on hidden and on partly visible targets.")
+    p.add_argument("--data", required=True, metavar="DIR", help="dataset split folder")
+    p.add_argument("--weights", default=None, metavar="FILE",
+                   help="weights file (default: the ones shipped with laxray)")
+    p.set_defaults(func=cmd_evaluate)
+
+
+def _format_metrics(m: dict) -> str:
+    return (f"IoU {m['iou']:.3f} (hidden targets {m.get('iou_hidden', float('nan')):.3f}, "
+            f"partly visible {m.get('iou_visible', float('nan')):.3f}), accuracy "
+            f"{m['accuracy']:.3f}, IoU@0.5 {m['iou50']:.3f}, soft IoU {m['soft_iou']:.3f} "
+            f"over {m['images']} images")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """Train, print a line per epoch and the final figures."""
+    from ..cli import CLIError, _check_output_file
+    from . import TorchMissing, require_torch
+    from .train import DataError, TrainConfig, evaluate, load_split, train
+
+    try:
+        require_torch()
+    except TorchMissing as exc:
+        raise CLIError(str(exc)) from None
+    out = _check_output_file(args.out)
+    if out.suffix != ".pt":
+        raise CLIError(f"--out {out}: give a file name ending in .pt")
+    train_dir, val_dir, test_dir = _data_folders(Path(args.data), args.val, args.test)
+    try:
+        config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+                             seed=args.seed)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["train"] else \
+        "laxray train"
+    try:
+        meta = train(train_dir, val_dir, out, config, resume=args.resume,
+                     progress=not args.no_progress, command=command,
+                     log=lambda line: print(line, flush=True))
+    except DataError as exc:
+        raise CLIError(str(exc)) from None
+    except KeyboardInterrupt:
+        print(f"laxray: interrupted; continue with the same command and --resume (the "
+              f"checkpoint is {out}.ckpt)", file=sys.stderr)
+        return 130
+    print(f"wrote {out}: best epoch {meta['epoch']} of {meta['epochs_done']}, "
+          f"{meta['wall_seconds'] / 60:.1f} min of training")
+    print(f"validation: {_format_metrics(meta['val'])}")
+    if test_dir is not None:
+        from .model import load, save
+
+        try:
+            test = load_split(test_dir)
+        except DataError as exc:
+            raise CLIError(str(exc)) from None
+        model, norm, meta = load(out)
+        meta["test"] = evaluate(model, test, norm)
+        save(out, model, norm, meta)
+        print(f"test: {_format_metrics(meta['test'])}")
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """Print the metrics of a network on a split."""
+    from ..cli import CLIError
+    from . import TorchMissing
+    from .train import DataError, evaluate, load_split
+
+    try:
+        from ..perception.learned import LearnedOccupancy
+
+        occ = LearnedOccupancy(args.weights)
+        split = load_split(args.data)
+    except (TorchMissing, DataError, ValueError) as exc:
+        raise CLIError(str(exc)) from None
+    m = evaluate(occ.model, split, occ.norm)
+    print(f"{occ.weights} on {args.data} ({split.manifest['spec']['split']} split): "
+          f"{_format_metrics(m)}")
+    return 0

@@ -94,6 +94,11 @@ class Perception(Protocol):
         """Fuse one observation into the belief."""
         ...
 
+    def update_many(self, observations: list[Observation], prior: Belief | None,
+                    ) -> list[Belief]:
+        """Fuse each of several predicted observations into the same ``prior``."""
+        ...
+
 
 def fuse_min(p: np.ndarray, prior: np.ndarray | None, fallback: bool = True) -> np.ndarray:
     """``min(p_t, p'_{t-1})``.
@@ -162,6 +167,7 @@ class ExactPerception:
     occupancy: ExactOccupancy = ExactOccupancy()
     fusion: str = "min"
     allow_missing: bool = False
+    name = "exact"
 
     def __post_init__(self) -> None:
         if self.fusion not in FUSIONS:
@@ -185,6 +191,12 @@ class ExactPerception:
         table = self.table(obs)
         cons = self.occupancy.consistency(obs, table, depth, target_mask)
         return self.fuse(table, cons.keep, prior, predicted)
+
+    def update_many(self, observations: list[Observation], prior: Belief | None,
+                    ) -> list[Belief]:
+        """Fuse each of several *predicted* observations into the same ``prior``."""
+        return [self.update(o, prior, depth=o.depth, target_mask=o.target_mask)
+                for o in observations]
 
     def fuse(self, table: PoseTable, keep: np.ndarray, prior: Belief | None,
              predicted: bool = False) -> Belief:

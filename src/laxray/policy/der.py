@@ -43,13 +43,15 @@ class DER(Policy):
         perception = self.perception or ExactPerception()
         views = body_views(obs) if views is None else views
         by_label = {v.label: v for v in views}
-        out = []
+        pushes, preds = [], []
         for a in candidates(obs, views=views) if actions is None else actions:
             pred = predict(obs, a, by_label[a.label])
-            if covers_target(obs, pred):
-                continue
-            b = perception.update(pred, belief, depth=pred.depth, target_mask=pred.target_mask)
-            out.append((b.entropy, a, pred, b))
+            if not covers_target(obs, pred):
+                pushes.append(a)
+                preds.append(pred)
+        # one call for all predictions: a network evaluates them as one batch
+        beliefs = perception.update_many(preds, belief)
+        out = [(b.entropy, a, pred, b) for a, pred, b in zip(pushes, preds, beliefs, strict=True)]
         out.sort(key=lambda c: (c[0], -c[1].distance, c[1].label, c[1].direction))
         return out
 

@@ -1,0 +1,149 @@
+"""Learned occupancy: the network of :mod:`laxray.learn.model` as a perception.
+
+:class:`LearnedOccupancy` maps depth images, target masks and the target size to ``p_t`` in
+batches; :class:`LearnedPerception` fuses it over time with the paper's min-fusion (a network
+gives no pose set to intersect). The network's peak-1 estimate is cut to zero below
+:data:`FLOOR` of its peak before normalising, so that places it rules out carry no mass (as
+in the exact distribution, whose support DER-n's entropy measures).
+
+torch is imported only when a network is loaded; without it the error says how to install it.
+The shipped weights are ``laxray/learn/weights/occupancy.pt`` (see ``docs/perception.md`` for
+the command that made them and their figures).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..observation import Observation
+from .belief import Belief, check_observation, fuse_min
+from .occupancy import normalise
+
+#: The weights shipped with laxray.
+DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "learn" / "weights" / "occupancy.pt"
+#: Share of the peak below which the network's estimate counts as "not here".
+FLOOR = 0.02
+
+_MODELS: dict[str, tuple[Any, Any, dict[str, Any]]] = {}
+
+
+def _load(path: Path) -> tuple[Any, Any, dict[str, Any]]:
+    from ..learn.model import load
+
+    key = str(path.resolve())
+    st = path.stat() if path.exists() else None
+    key += f"|{st.st_mtime_ns}|{st.st_size}" if st else ""
+    hit = _MODELS.get(key)
+    if hit is None:
+        hit = _MODELS[key] = load(path)
+    return hit
+
+
+class LearnedOccupancy:
+    """The occupancy network as a function of depth, target mask and target size.
+
+    Parameters
+    ----------
+    weights : str or os.PathLike, optional
+        Weights file (default :data:`DEFAULT_WEIGHTS`).
+    batch_size : int
+        Images per forward pass.
+
+    Raises
+    ------
+    laxray.learn.TorchMissing
+        When torch is not installed.
+    laxray.learn.model.WeightsError
+        When the weights file is missing, corrupt or for another network.
+    """
+
+    def __init__(self, weights: str | os.PathLike | None = None, batch_size: int = 16) -> None:
+        from ..learn import require_torch
+
+        self.torch = require_torch()
+        if multiprocessing.current_process().name != "MainProcess":
+            self.torch.set_num_threads(1)  # one process per core already
+        self.weights = Path(weights) if weights is not None else DEFAULT_WEIGHTS
+        self.model, self.norm, self.meta = _load(self.weights)
+        self.batch_size = int(batch_size)
+
+    def maps(self, depth: np.ndarray, mask: np.ndarray, target_size: Any) -> np.ndarray:
+        """Peak-1 occupancy estimates, ``(n, h, w)``, for ``(n, h, w)`` depth (metres, NaN =
+        no reading) and masks."""
+        from ..learn.model import encode
+
+        x = encode(depth, mask, target_size, self.norm)
+        out = np.empty((len(x),) + x.shape[2:], dtype=np.float32)
+        with self.torch.inference_mode():
+            for i in range(0, len(x), self.batch_size):
+                logits = self.model(self.torch.from_numpy(x[i:i + self.batch_size]))
+                out[i:i + self.batch_size] = self.torch.sigmoid(logits).numpy()
+        return out
+
+    def distributions(self, depth: np.ndarray, mask: np.ndarray, target_size: Any,
+                      ) -> np.ndarray:
+        """``p_t`` for each image: the estimate cut below :data:`FLOOR` of its peak and
+        normalised to sum 1."""
+        m = self.maps(depth, mask, target_size).astype(np.float64)
+        peak = m.reshape(len(m), -1).max(axis=1)
+        m[m < FLOOR * peak[:, None, None]] = 0.0
+        return np.stack([normalise(p) for p in m]) if len(m) else m
+
+    def __call__(self, obs: Observation) -> np.ndarray:
+        """The normalised 2D occupancy ``p_t`` of one observation."""
+        return self.distributions(obs.depth[None], obs.target_mask[None], obs.target_size)[0]
+
+
+@dataclass
+class LearnedPerception:
+    """Learned occupancy with the paper's min-fusion.
+
+    Parameters
+    ----------
+    weights : str or os.PathLike, optional
+        Weights file (default: the shipped network).
+    allow_missing : bool
+        Accept NaN depth pixels (no reading); the network sees them as "no reading".
+    """
+
+    weights: str | os.PathLike | None = None
+    allow_missing: bool = False
+    fusion: str = field(default="min", init=False)
+    name = "learned"
+
+    def __post_init__(self) -> None:
+        self.occupancy = LearnedOccupancy(self.weights)
+
+    def update(self, obs: Observation, prior: Belief | None = None,
+               depth: np.ndarray | None = None, target_mask: np.ndarray | None = None,
+               target_visible: bool | None = None) -> Belief:
+        """Fuse an observation (or a predicted depth image and mask) into ``prior``."""
+        predicted = depth is not None
+        if not predicted:
+            check_observation(obs, target_visible, self.allow_missing)
+        d = obs.depth if depth is None else depth
+        m = obs.target_mask if target_mask is None else target_mask
+        p = self.occupancy.distributions(d[None], m[None], obs.target_size)[0]
+        return self._fuse(p, prior, predicted)
+
+    def update_many(self, observations: list[Observation], prior: Belief | None,
+                    ) -> list[Belief]:
+        """Fuse each of several *predicted* observations into the same ``prior``, with one
+        batched pass of the network."""
+        if not observations:
+            return []
+        depth = np.stack([o.depth for o in observations])
+        mask = np.stack([o.target_mask for o in observations])
+        ps = self.occupancy.distributions(depth, mask, observations[0].target_size)
+        return [self._fuse(p, prior, True) for p in ps]
+
+    def _fuse(self, p: np.ndarray, prior: Belief | None, predicted: bool) -> Belief:
+        step = 1 if prior is None else prior.step + 1
+        fused = fuse_min(p, None if prior is None else prior.fused, fallback=not predicted)
+        return Belief.from_fused(p, fused, None, "min", step)
