@@ -451,6 +451,8 @@ def _cmd_occupancy(args: argparse.Namespace) -> int:
     if png.is_dir():
         raise CLIError(f"{png}, the picture written beside {out}, is a folder")
     learned = args.perception == "learned"
+    if args.weights is not None and not learned:
+        raise CLIError("--weights is for --perception learned")
     if learned and args.grid is not None:
         raise CLIError("--grid is for --perception exact (the network has no pose grid)")
     scene = _load_scene(args.scene)

@@ -309,10 +309,6 @@ def train(train_dir: str | os.PathLike, val_dir: str | os.PathLike, out: str | o
         elapsed += dt
         history.append({"epoch": epoch + 1, "train_loss": float(np.mean(losses)), "val": val,
                         "seconds": dt})
-        log(f"epoch {epoch + 1}/{config.epochs}: train loss {np.mean(losses):.4f}, "
-            f"val IoU {val['iou']:.3f} (hidden {val.get('iou_hidden', float('nan')):.3f}), "
-            f"accuracy {val['accuracy']:.3f}, IoU@0.5 {val['iou50']:.3f}, soft IoU "
-            f"{val['soft_iou']:.3f}; {dt:.0f} s")
         meta = {"command": command, "data": data_meta, "train": _config_dict(config),
                 "history": history, "epochs_done": epoch + 1, "wall_seconds": elapsed,
                 "threads": torch.get_num_threads()}
@@ -326,6 +322,10 @@ def train(train_dir: str | os.PathLike, val_dir: str | os.PathLike, out: str | o
                     "norm": {"depth_mean": norm.depth_mean, "depth_std": norm.depth_std},
                     "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state()}, buf)
         write_atomic(ckpt_path, buf.getvalue())
+        log(f"epoch {epoch + 1}/{config.epochs}: train loss {np.mean(losses):.4f}, "
+            f"val IoU {val['iou']:.3f} (hidden {val.get('iou_hidden', float('nan')):.3f}), "
+            f"accuracy {val['accuracy']:.3f}, IoU@0.5 {val['iou50']:.3f}, soft IoU "
+            f"{val['soft_iou']:.3f}; {dt:.0f} s")
     from .model import load
 
     # the best epoch's weights, with the whole run's history and time in their metadata
