@@ -11,11 +11,16 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import numpy as np
+
+from .observation import Observation
 from .perception.belief import ExactPerception, Perception
+from .perception.frame import robot_view
 from .policy.actions import Action
 from .policy.base import Policy, make_policy
 from .render import render, visible_fraction
 from .scene import Scene
+from .sensor import SensorNoise
 from .sim.physics import Blade, push
 
 PERCEPTIONS = ("exact", "learned")
@@ -81,12 +86,13 @@ class Episode:
 
 
 def make_perception(perception: str | Perception = "exact", fusion: str = "min",
-                    weights: str | None = None) -> Perception:
+                    weights: str | None = None, allow_missing: bool = False) -> Perception:
     """A perception by name, or the object itself.
 
     ``"exact"``: pose enumeration (either fusion). ``"learned"``: the occupancy network
     (``weights``, default the shipped ones; min-fusion only; needs torch); ``"learned:PATH"``
-    names the weights in the string (as the benchmark records it).
+    names the weights in the string (as the benchmark records it). ``allow_missing``: depth
+    pixels without a reading (NaN, as a real sensor gives) count as unknown.
     """
     if not isinstance(perception, str):
         return perception
@@ -95,20 +101,21 @@ def make_perception(perception: str | Perception = "exact", fusion: str = "min",
     if perception == "exact":
         if weights is not None:
             raise ValueError("a weights file is for learned perception, not exact")
-        return ExactPerception(fusion=fusion)
+        return ExactPerception(fusion=fusion, allow_missing=allow_missing)
     if perception == "learned":
         if fusion != "min":
             raise ValueError(f"learned perception fuses with min only (the network gives no "
                              f"pose set for {fusion!r} fusion)")
         from .perception.learned import LearnedPerception
 
-        return LearnedPerception(weights)
+        return LearnedPerception(weights, allow_missing=allow_missing)
     raise ValueError(f"unknown perception {perception!r} (known: {', '.join(PERCEPTIONS)})")
 
 
 def search(scene: Scene, policy: str | Policy = "default", perception: str | Perception = "exact",
            max_steps: int = 10, success: float = 0.9, fusion: str = "min",
-           blade: Blade | None = None, weights: str | None = None) -> Episode:
+           blade: Blade | None = None, weights: str | None = None,
+           noise: SensorNoise | None = None, noise_seed: int = 0) -> Episode:
     """Search for the target by pushing occluders.
 
     Parameters
@@ -131,6 +138,14 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
         The simulated blade.
     weights : str, optional
         Weights file for ``perception="learned"`` (default: the shipped network).
+    noise : SensorNoise, optional
+        A sensor model (:data:`laxray.sensor.PRIMESENSE` for ``--noise``). Each frame is then
+        corrupted by it, and perception and the policy get only what a robot would compute
+        from that frame: depth-discontinuity segmentation and the colour-detected target
+        (:func:`laxray.perception.frame.robot_view`), not the renderer's segmentation. Named
+        perceptions then accept missing readings.
+    noise_seed : int
+        Seed of the sensor noise (with ``noise``): the same seed gives the same frames.
 
     Returns
     -------
@@ -141,15 +156,25 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
     if not 0.0 < success <= 1.0:
         raise ValueError(f"success threshold must be in (0, 1], got {success}")
     pol = make_policy(policy)
-    perc = make_perception(perception, fusion, weights)
+    perc = make_perception(perception, fusion, weights, allow_missing=noise is not None)
     pol.reset(perc)
     blade = blade or Blade()
+    rng = np.random.default_rng([int(noise_seed), 7])
+
+    def observe(scene: Scene) -> Observation:
+        obs = render(scene)
+        if noise is None:
+            return obs.without_truth()
+        return robot_view(noise.apply_to_observation(obs, rng), noise.effective_sigma)
+
     vf = visible_fraction(scene)
-    obs = render(scene).without_truth()
+    obs = observe(scene)
     belief = perc.update(obs)
     episode = Episode(False, 0, [], [], "budget", vf, belief.entropy, pol.name,
                       perception if isinstance(perception, str)
                       else getattr(perception, "name", type(perception).__name__))
+    if noise is not None:
+        episode.meta["noise"] = noise.to_dict()
     if vf >= success:
         episode.success, episode.end = True, "revealed"
         return episode
@@ -163,7 +188,7 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
         scene, result = push(scene, None, action.direction, action.distance, blade=blade,
                              start=action.start)
         vf = visible_fraction(scene)
-        obs = render(scene).without_truth()
+        obs = observe(scene)
         belief = perc.update(obs, belief)
         episode.steps += 1
         episode.actions.append(action.to_dict())

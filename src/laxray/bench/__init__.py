@@ -50,7 +50,7 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
               perception: str = "exact", fusion: str = "min", max_steps: int = 10,
               success_at: float = 0.9, workers: int | None = None, backend: str = "local",
               address: str | None = None, progress: bool = True,
-              command: str = "") -> BenchmarkResult:
+              command: str = "", noise: str = "") -> BenchmarkResult:
     """Run (or resume) a benchmark into ``out`` and write its table, CSV and plot.
 
     Parameters
@@ -70,11 +70,14 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
         Show a progress bar with an ETA.
     command : str
         The command line, recorded in ``table.md``.
+    noise : {"", "primesense"}
+        Sensor model (``--noise``): PrimeSense-like noise on every frame, and perception from
+        the noisy frame (:func:`laxray.search.search`); part of each episode's identity.
     """
     t0 = time.perf_counter()
     store = ResultStore(out)
     tasks = make_tasks(policies, counts, scenes, seed, perception, fusion, max_steps,
-                       success_at)
+                       success_at, noise)
     todo = pending(tasks, store)
     bar = None
     if progress and todo:
@@ -102,7 +105,7 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
         "",
         f"- command: `{command}`" if command else "- command: (Python API)",
         f"- perception: {perception}, fusion: {fusion}, success: >= {success_at:.0%} visible "
-        f"within {max_steps} pushes",
+        f"within {max_steps} pushes, sensor noise: {noise or 'none'}",
         f"- machine: {platform.node()} ({os.cpu_count()} cores), backend {backend}, "
         f"{workers} workers",
         f"- this invocation computed {computed} of {len(tasks)} episodes in {wall:.0f} s",

@@ -62,6 +62,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         "oracle, the reference planner that sees the true scene)")
     p.add_argument("--seed", type=_seed, default=0, help="root seed of the scenes (default 0)")
     add_perception_options(p)
+    p.add_argument("--noise", action="store_true",
+                   help="PrimeSense-like sensor noise on every frame, perception from the "
+                        "noisy frame (docs/sensor.md); stored apart from noiseless episodes")
     p.add_argument("--fusion", choices=("min", "poses"), default="min",
                    help="history fusion (default: the paper's min)")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
@@ -139,7 +142,8 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     try:
         res = benchmark(folder, policies, counts, scenes, args.seed, perception,
                         args.fusion, workers=args.workers, backend=args.backend,
-                        address=args.address, progress=not args.no_progress, command=command)
+                        address=args.address, progress=not args.no_progress, command=command,
+                        noise="primesense" if args.noise else "")
     except Interrupted as exc:
         print(f"laxray: interrupted; {exc.args[0] if exc.args else 0} new episodes kept in "
               f"{folder / 'episodes.jsonl'}; run the same command to resume", file=sys.stderr)

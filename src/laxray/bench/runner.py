@@ -29,6 +29,8 @@ DEFAULT_POLICIES = (*PAPER_POLICIES, "reveal", "oracle")
 PAPER_COUNTS = (2, 4, 6, 8)
 PAPER_SCENES = 200
 QUICK_SCENES = 25
+#: Sensor models by the name a Task records ("" = none).
+NOISE_MODELS = ("", "primesense")
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class Task:
     root_seed: int
     max_steps: int = 10
     success_at: float = 0.9
+    noise: str = ""  # sensor model: "" for none, "primesense" for laxray.sensor.PRIMESENSE
 
     @property
     def key(self) -> str:
@@ -59,10 +62,17 @@ def scene_seed(root: int, occluders: int, index: int) -> int:
 
 def make_tasks(policies: Sequence[str], counts: Sequence[int], scenes: int, seed: int,
                perception: str = "exact", fusion: str = "min", max_steps: int = 10,
-               success_at: float = 0.9) -> list[Task]:
-    """Every (policy, count, index) task, scene index first so partial runs stay balanced."""
+               success_at: float = 0.9, noise: str = "") -> list[Task]:
+    """Every (policy, count, index) task, scene index first so partial runs stay balanced.
+
+    ``noise``: ``""`` (none) or ``"primesense"`` (:data:`laxray.sensor.PRIMESENSE`); the
+    oracle sees the true scene and runs without.
+    """
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"unknown noise model {noise!r} (known: primesense)")
     return [Task(p, perception if p != "oracle" else "ground-truth", fusion, c, i,
-                 scene_seed(seed, c, i), seed, max_steps, success_at)
+                 scene_seed(seed, c, i), seed, max_steps, success_at,
+                 noise if p != "oracle" else "")
             for i in range(scenes) for c in counts for p in policies]
 
 
@@ -77,9 +87,16 @@ def run_task(task: Task) -> dict[str, Any]:
     if task.policy == ORACLE_NAME:
         ep = oracle_search(scene, task.max_steps, task.success_at)
     else:
+        noise = None
+        if task.noise:
+            from ..sensor import PRIMESENSE
+
+            noise = PRIMESENSE
         ep = search(scene, task.policy, task.perception, task.max_steps, task.success_at,
-                    task.fusion)
+                    task.fusion, noise=noise, noise_seed=task.scene_seed)
     rec = asdict(task)
+    if not task.noise:
+        del rec["noise"]  # noiseless records look as they always did
     rec.update(
         success=bool(ep.success), steps=int(ep.steps), end=ep.end, actions=ep.actions,
         visible=[r.visible_fraction for r in ep.records],

@@ -18,9 +18,16 @@ EPISODES = "episodes.jsonl"
 
 
 def episode_key(rec: dict[str, Any]) -> str:
-    """The identity of an episode: what was run on which scene, not how long it took."""
-    return "|".join(str(rec[k]) for k in ("policy", "perception", "fusion", "occluders",
-                                           "index", "scene_seed", "max_steps", "success_at"))
+    """The identity of an episode: what was run on which scene, not how long it took.
+
+    A sensor-noise model (``rec["noise"]``, e.g. ``"primesense"``) is part of it when set;
+    records without one (noiseless, and every record written before the option) keep their
+    key.
+    """
+    key = "|".join(str(rec[k]) for k in ("policy", "perception", "fusion", "occluders",
+                                          "index", "scene_seed", "max_steps", "success_at"))
+    noise = rec.get("noise")
+    return f"{key}|noise={noise}" if noise else key
 
 
 class ResultStore:
