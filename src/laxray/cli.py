@@ -173,6 +173,16 @@ def _perception(text: str) -> str:
     return text.lower()
 
 
+def add_noise_options(p: argparse.ArgumentParser) -> None:
+    """``--noise`` and ``--noise-seed``: the PrimeSense-like sensor model (docs/sensor.md)."""
+    p.add_argument("--noise", action="store_true",
+                   help="PrimeSense-like sensor noise: depth noise and quantisation, missing "
+                        "readings at shadows, edges and grazing surfaces, colour noise "
+                        "(docs/sensor.md)")
+    p.add_argument("--noise-seed", type=_seed, default=0, metavar="S",
+                   help="seed of the sensor noise (default 0)")
+
+
 def add_perception_options(p: argparse.ArgumentParser) -> None:
     """``--perception`` and ``--weights`` (shared by occupancy, search and benchmark)."""
     p.add_argument("--perception", type=_perception, default="exact", metavar="NAME",
@@ -368,11 +378,38 @@ def _cmd_scene(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    out = _check_output_file(args.output)
+    if args.format == "png":
+        if args.out_dir is None or args.output is not None:
+            raise CLIError("--format png writes into a folder: give --out-dir DIR, not -o")
+        out = Path(args.out_dir)
+        _check_output_folder(out, what="--out-dir")
+    else:
+        if args.output is None or args.out_dir is not None:
+            raise CLIError("--format npz writes one file: give -o OBS.npz (--out-dir is for "
+                           "--format png)")
+        out = _check_output_file(args.output)
     scene = _load_scene(args.scene)
     from .render import render
 
     obs = render(scene)
+    if args.noise:
+        import numpy as np
+
+        from .sensor import PRIMESENSE
+
+        obs = PRIMESENSE.apply_to_observation(obs, np.random.default_rng(args.noise_seed))
+    if args.format == "png":
+        from .frames_io import write_frame
+
+        try:
+            files = write_frame(out, obs.depth, obs.rgb, obs.camera, obs.shelf)
+        except OSError as exc:
+            raise CLIError(f"cannot write into {out}: {exc.strerror or exc}") from None
+        h, w = obs.shape
+        print(f"wrote {', '.join(str(f) for f in files)}: {w} x {h}"
+              f"{', PrimeSense-like noise' if args.noise else ''}; target size "
+              f"{' '.join(f'{v:g}' for v in obs.target_size)} m")
+        return 0
     _write_bytes(out, _observation_npz(obs))
     h, w = obs.shape
     amodal = int(obs.amodal_mask.sum()) if obs.amodal_mask is not None else 0
@@ -509,8 +546,15 @@ def _cmd_search(args: argparse.Namespace) -> int:
     from .search import search
 
     perception = make_cli_perception(args, args.fusion)
+    noise = None
+    if args.noise:
+        from .sensor import PRIMESENSE
+
+        noise = PRIMESENSE
+        perception.allow_missing = True  # a real sensor's frame has pixels without a reading
     episode = search(scene, args.policy, perception, max_steps=args.max_steps,
-                     success=args.success, fusion=args.fusion)
+                     success=args.success, fusion=args.fusion, noise=noise,
+                     noise_seed=args.noise_seed)
     if args.json:
         print(json.dumps(episode.to_dict(), default=_json_default))
         return 0
@@ -644,7 +688,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "the target's visible pixels), K (3 x 3 intrinsics), camera_to_world "
                     "(4 x 4 pose), shelf (width, depth, height) and target_size (sx, sy, h).")
     p.add_argument("scene", metavar="SCENE.json", help="scene file to render")
-    p.add_argument("-o", "--output", required=True, metavar="OBS.npz", help="file to write")
+    p.add_argument("-o", "--output", default=None, metavar="OBS.npz",
+                   help="file to write (with --format npz, the default)")
+    p.add_argument("--format", choices=("npz", "png"), default="npz",
+                   help="npz (default): the arrays above in one file; png: what a camera "
+                        "driver writes, rgb.png, depth.png (16-bit millimetres, 0 = no "
+                        "reading), camera.json and shelf.json in --out-dir (docs/plan.md)")
+    p.add_argument("--out-dir", default=None, metavar="DIR", help="folder for --format png")
+    add_noise_options(p)
     p.set_defaults(func=_cmd_render)
 
     p = sub.add_parser(
@@ -725,7 +776,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="visible fraction of the target that counts as found, in (0, 1] "
                         "(default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the episode record as JSON")
+    add_noise_options(p)
     p.set_defaults(func=_cmd_search)
+
+    from .plan_command import add_parser as add_plan
+
+    add_plan(sub)
 
     from .bench.command import add_parser as add_benchmark
     from .learn.command import add_parser as add_dataset
@@ -758,7 +814,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
-              "occupancy, search, benchmark, dataset, train, evaluate "
+              "occupancy, search, plan, benchmark, dataset, train, evaluate "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:

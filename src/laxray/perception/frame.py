@@ -25,7 +25,7 @@ from ..observation import Observation
 from ..scene import Shelf
 from .segment import DEFAULT_TARGET_HUE, detect_target, segment_depth
 
-__all__ = ["TargetColour", "frame_observation", "robot_view", "target_labels"]
+__all__ = ["TargetColour", "drop_specks", "frame_observation", "robot_view", "target_labels"]
 
 
 @dataclass(frozen=True)
@@ -90,6 +90,24 @@ def target_labels(segmentation: np.ndarray, target_mask: np.ndarray,
     return seg
 
 
+def drop_specks(segmentation: np.ndarray, depth: np.ndarray, min_pixels: int = 15,
+                ) -> np.ndarray:
+    """The segmentation with regions of fewer than ``min_pixels`` real readings set to 0.
+
+    :func:`~laxray.perception.segment.segment_depth` counts the hole pixels it fills towards a
+    region's size; a few edge readings left between a projector shadow and edge dropouts can
+    so form a region of mostly holes, which a policy would take for a body in its way.
+    """
+    seg = np.asarray(segmentation).astype(np.int32, copy=True)
+    real = np.isfinite(np.asarray(depth))
+    n = int(seg.max(initial=0)) + 1
+    counts = np.bincount(seg[real].ravel(), minlength=n)
+    small = counts < min_pixels
+    small[0] = False
+    seg[small[seg]] = 0
+    return seg
+
+
 def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
                       target_size: tuple[float, float, float], *, noise: float = 0.0,
                       colour: TargetColour | None = None) -> Observation:
@@ -116,8 +134,9 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
     Returns
     -------
     Observation
-        Depth as float32 (NaN kept), the segmentation with the target as its own label
-        (:func:`target_labels`), the colour mask as ``target_mask``, no amodal mask.
+        Depth as float32 (NaN kept), the segmentation without specks (:func:`drop_specks`)
+        and with the target as its own label (:func:`target_labels`), the colour mask as
+        ``target_mask``, no amodal mask.
 
     Raises
     ------
@@ -129,7 +148,7 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
     if c.shape != (camera.height, camera.width, 3) or c.dtype != np.uint8:
         raise ValueError(f"colour image is {c.dtype} {c.shape}, expected uint8 "
                          f"{(camera.height, camera.width, 3)} for the camera")
-    seg = segment_depth(d, camera, shelf, noise=noise)  # checks the depth image
+    seg = drop_specks(segment_depth(d, camera, shelf, noise=noise), d)  # checks the depth
     mask = (colour or TargetColour()).detect(c)
     return Observation(depth=d.astype(np.float32), rgb=c, segmentation=target_labels(seg, mask),
                        target_mask=mask, camera=camera, shelf=shelf,
