@@ -129,6 +129,9 @@ def build(config: ModelConfig = ModelConfig()) -> Any:
             fine = max(w[0] // 2, 1)
             self.fine = nn.Sequential(*conv(w[0] + IN_CHANNELS, fine))
             self.head = nn.Conv2d(fine, 1, 1)
+            # start from "almost nowhere" (the occupied share of an image is a few per cent),
+            # not from sigmoid(0) = 0.5 everywhere
+            nn.init.constant_(self.head.bias, -4.0)
 
         def forward(self, x: Any) -> Any:
             h, wd = x.shape[-2:]
