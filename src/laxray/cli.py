@@ -589,6 +589,101 @@ def _cmd_search(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_show(args: argparse.Namespace) -> int:
+    if args.output is None and args.frames is None:
+        raise CLIError("nothing to write: give -o EPISODE.gif, --frames DIR or both")
+    gif = None
+    if args.output is not None:
+        gif = _check_output_file(args.output)
+        if gif.suffix.lower() != ".gif":
+            raise CLIError(f"-o {gif}: the animation is written as a GIF; give a file name "
+                           "ending in .gif (and --frames DIR for PNG files)")
+    folder = Path(args.frames) if args.frames is not None else None
+    if folder is not None and folder.exists() and not folder.is_dir():
+        raise CLIError(f"--frames {folder} exists and is not a folder")
+    scene = _load_scene(args.scene)
+    perception = make_cli_perception(args)
+    if args.noise:
+        perception.allow_missing = True  # a real sensor's frame has pixels without a reading
+    created = folder is not None and not folder.exists()
+    if created:
+        try:
+            folder.mkdir(parents=True)
+        except OSError as exc:
+            raise CLIError(f"cannot create folder {folder}: {exc.strerror or exc}") from None
+    try:
+        if folder is not None:
+            _check_output_folder(folder, what="--frames")
+        _show(args, scene, perception, gif, folder)
+    except BaseException:
+        if created:
+            try:
+                folder.rmdir()  # only succeeds when nothing was written
+            except OSError:
+                pass
+        raise
+    return 0
+
+
+def _show(args: argparse.Namespace, scene, perception, gif: Path | None,
+          folder: Path | None) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")  # this process is ours: no window, whatever the environment says
+    from .agents import Agent, run_episode
+    from .env import ShelfSearchContinuousEnv
+    from .episode_frames import gif_bytes, png_bytes
+
+    env = ShelfSearchContinuousEnv(render_mode="rgb_array", scene=scene,
+                                   max_pushes=args.max_steps, success=args.success,
+                                   perception=perception, sensor_noise=args.noise)
+    options = {"noise_seed": args.noise_seed} if args.noise else None
+    run = run_episode(env, Agent(args.policy, "continuous", perception), options=options,
+                      frames=True)
+    noise = ", PrimeSense-like noise" if args.noise else ""
+    print(f"show {args.scene}: policy {args.policy}, {args.perception} perception{noise}, "
+          f"budget {args.max_steps} pushes, found at {_percent(args.success)} visible")
+    print(f"  start: {_percent(run.infos[0]['visible_fraction'])} of the target visible")
+    for k, info in enumerate(run.infos[1:], 1):
+        p = info["push"]
+        moved = ", ".join(str(i) for i in p["moved"]) or "nothing"
+        who = f"body {p['body']}" if p["body"] is not None else "the blade"
+        print(f"  step {k}: {who} {p['direction']} {p['distance']:.3f} m; moved {moved} "
+              f"({p['stopped_by']}); {_percent(info['visible_fraction'])} visible")
+    n = run.steps
+    pushes = f"{n} push" + ("" if n == 1 else "es")
+    outcome = {"revealed": f"yes, after {pushes}" if n else "yes, the target was already visible",
+               "budget": f"no, the budget of {pushes} was spent",
+               "no-action": f"no, no feasible push was left after {pushes}"}[run.end]
+    print(f"success: {outcome}")
+    h, w = run.frames[0].shape[:2]
+    if gif is not None:
+        _write_bytes(gif, gif_bytes(run.frames, args.fps))
+        print(f"wrote {gif}: {len(run.frames)} frames of {w} x {h} pixels")
+    if folder is not None:
+        digits = max(2, len(str(len(run.frames) - 1)))
+        for k, frame in enumerate(run.frames):
+            _write_bytes(folder / f"step-{k:0{digits}d}.png", png_bytes(frame))
+        # frames of an earlier, longer episode would read as this one's
+        for old in folder.glob("step-*.png"):
+            tail = old.stem[len("step-"):]
+            if tail.isdigit() and int(tail) >= len(run.frames):
+                try:
+                    old.unlink()
+                except OSError:
+                    pass
+        print(f"wrote {len(run.frames)} frames to {folder}/ (step-{0:0{digits}d}.png to "
+              f"step-{len(run.frames) - 1:0{digits}d}.png)")
+
+
+def _fps(text: str) -> float:
+    v = _finite(text)
+    if not 0.05 <= v <= 50:
+        raise argparse.ArgumentTypeError(f"must be between 0.05 and 50 frames per second, "
+                                         f"got {v:g}")
+    return v
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     folder = Path(args.out)
     if folder.exists() and not folder.is_dir():
@@ -783,6 +878,37 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_plan(sub)
 
+    p = sub.add_parser(
+        "show", help="picture every step of a search: an animated GIF and PNG frames",
+        description="Run a search on the scene (as laxray search does, in the Gymnasium "
+                    "environment laxray/ShelfSearchContinuous-v0) and draw every step as the "
+                    "paper's Fig. 6: the RGB view with the blade and a green arrow for the "
+                    "push, the depth view with the target's 1D distributions along its "
+                    "bottom (previous step blue, current view yellow, their minimum white), "
+                    "and the shelf from above with the true poses and the pushed body "
+                    "marked. Writes an animated GIF (-o), one PNG per step (--frames), or "
+                    "both; the first frame is the start, each further one the scene after a "
+                    "push. The scene file is not changed.")
+    p.add_argument("scene", metavar="SCENE.json", help="scene file to search")
+    p.add_argument("--policy", type=_policy, default="default", metavar="NAME",
+                   help="default (reveal), reveal-N, or the paper's uniform, dar, der-N "
+                        "(as in laxray search)")
+    add_perception_options(p)
+    add_noise_options(p)
+    p.add_argument("--max-steps", type=_grid_count, default=10, metavar="N",
+                   help="push budget, at least 1 (default %(default)s)")
+    p.add_argument("--success", type=_threshold, default=0.9, metavar="F",
+                   help="visible fraction of the target that counts as found, in (0, 1] "
+                        "(default %(default)s)")
+    p.add_argument("-o", "--output", default=None, metavar="EPISODE.gif",
+                   help="animated GIF to write")
+    p.add_argument("--frames", default=None, metavar="DIR",
+                   help="folder for one PNG per step (DIR/step-00.png, ...), created if "
+                        "missing; older step-NN.png files beyond this episode's are removed")
+    p.add_argument("--fps", type=_fps, default=1.0, metavar="F",
+                   help="frames per second of the GIF (default %(default)s)")
+    p.set_defaults(func=_cmd_show)
+
     from .bench.command import add_parser as add_benchmark
     from .learn.command import add_parser as add_dataset
     from .learn.command import add_train_parsers
@@ -814,7 +940,7 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
-              "occupancy, search, plan, benchmark, dataset, train, evaluate "
+              "occupancy, search, show, plan, benchmark, dataset, train, evaluate "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:
