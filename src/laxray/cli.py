@@ -657,9 +657,10 @@ def _show(args: argparse.Namespace, scene, perception, gif: Path | None,
                "no-action": f"no, no feasible push was left after {pushes}"}[run.end]
     print(f"success: {outcome}")
     h, w = run.frames[0].shape[:2]
+    frames = f"{len(run.frames)} frame" + ("" if len(run.frames) == 1 else "s")
     if gif is not None:
         _write_bytes(gif, gif_bytes(run.frames, args.fps))
-        print(f"wrote {gif}: {len(run.frames)} frames of {w} x {h} pixels")
+        print(f"wrote {gif}: {frames} of {w} x {h} pixels")
     if folder is not None:
         digits = max(2, len(str(len(run.frames) - 1)))
         for k, frame in enumerate(run.frames):
@@ -672,7 +673,7 @@ def _show(args: argparse.Namespace, scene, perception, gif: Path | None,
                     old.unlink()
                 except OSError:
                     pass
-        print(f"wrote {len(run.frames)} frames to {folder}/ (step-{0:0{digits}d}.png to "
+        print(f"wrote {frames} to {folder}/ (step-{0:0{digits}d}.png to "
               f"step-{len(run.frames) - 1:0{digits}d}.png)")
 
 
