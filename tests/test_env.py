@@ -386,3 +386,15 @@ def test_render_rgb_array_is_the_episode_frame(wall_scene) -> None:
     assert blade_green(start) == 0 and blade_green(after) > 200
     with pytest.raises(ValueError, match="render_mode"):
         ShelfSearchEnv(render_mode="human")
+
+
+def test_example_runs(monkeypatch, capsys) -> None:
+    import runpy
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "gym_agent.py"
+    monkeypatch.setattr(sys, "argv", ["gym_agent.py", "--policy", "dar", "--episodes", "1",
+                                      "--occluders", "2"])
+    runpy.run_path(str(example), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "dar: found the target in" in out and "episode 0:" in out
