@@ -246,7 +246,7 @@ class ShelfSearchEnv(gym.Env):
     when nothing moved); ``push["label"]`` the segmentation label the discrete action named.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
 
     def __init__(self, render_mode: str | None = None, *, occluders: int = 6,
                  target_aspect: str | float | None = None, camera_jitter: bool = False,
