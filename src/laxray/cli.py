@@ -382,6 +382,12 @@ def _cmd_render(args: argparse.Namespace) -> int:
         if args.out_dir is None or args.output is not None:
             raise CLIError("--format png writes into a folder: give --out-dir DIR, not -o")
         out = Path(args.out_dir)
+        if not out.exists():
+            try:
+                out.mkdir(parents=True)
+            except OSError as exc:
+                raise CLIError(f"--out-dir: cannot create {out}: {exc.strerror or exc}") \
+                    from None
         _check_output_folder(out, what="--out-dir")
     else:
         if args.output is None or args.out_dir is not None:
