@@ -197,7 +197,8 @@ def _draw_distributions(ax: Axes, belief: Belief, previous: Belief | None, h: in
     for key, curve, label in curves:
         draw_P(ax, curve, h, P_COLORS[key], scale=scale, fill=key != "min",
                alpha=0.35, linewidth=1.6 if key == "min" else 1.2, label=label)
-    ax.legend(loc="upper right", fontsize=6, framealpha=0.7)
+    ax.legend(loc="upper right", fontsize=6, framealpha=0.8, facecolor="0.15",
+              edgecolor="0.5", labelcolor="white")
 
 
 def _mark_push_topdown(ax: Axes, scene: Scene, before: Scene | None, push: dict | None,
