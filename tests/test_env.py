@@ -244,6 +244,8 @@ def test_reset_options() -> None:
     assert env.observation_space.contains(obs)
     with pytest.raises(ValueError, match="unknown reset option"):
         env.reset(options={"occluder": 2})
+    with pytest.raises(ValueError, match="occluders"):
+        ShelfSearchEnv(occluders=31)
 
 
 def test_scene_option_and_scene_file(tmp_path, wall_scene) -> None:

@@ -263,6 +263,9 @@ class ShelfSearchEnv(gym.Env):
             raise ValueError(f"success must be a visible fraction in (0, 1], got {success!r}")
         if isinstance(max_slots, bool) or not isinstance(max_slots, int) or max_slots < 1:
             raise ValueError(f"max_slots must be a positive integer, got {max_slots!r}")
+        if isinstance(occluders, bool) or not isinstance(occluders, int) \
+                or not 0 <= occluders <= 30:
+            raise ValueError(f"occluders must be an integer from 0 to 30, got {occluders!r}")
         if occluder_set not in OCCLUDER_SETS:
             raise ValueError(f"unknown occluder_set {occluder_set!r} "
                              f"(known: {', '.join(OCCLUDER_SETS)})")
