@@ -191,7 +191,7 @@ def test_help(cmd: list[str], capsys: pytest.CaptureFixture) -> None:
      ["unknown policy 'greedy'", "dar", "uniform", "der-N"]),
     (["search", "scene.json", "--policy", "der-0"], ["der-0", "at least 1"]),
     (["search", "scene.json", "--policy", "der-x"], ["unknown policy"]),
-    (["search", "scene.json", "--perception", "learned"], ["unknown perception", "exact"]),
+    (["search", "scene.json", "--perception", "xray"], ["unknown perception", "exact", "learned"]),
     (["search", "scene.json", "--fusion", "mean"], ["--fusion", "invalid choice"]),
     (["search", "scene.json", "--max-steps", "-1"], ["--max-steps", "non-negative"]),
     (["search", "scene.json", "--max-steps", "2.5"], ["--max-steps", "integer"]),
@@ -215,6 +215,22 @@ def test_bad_arguments(argv: list[str], fragments: list[str], work: Path, capsys
     monkeypatch.chdir(work)
     err = expect_error(capsys, argv, *fragments)
     assert err.startswith("usage: laxray")
+    assert files(work) == {"scene.json"}
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["search", "scene.json", "--perception", "learned", "--fusion", "poses"],
+     ["learned perception fuses with min only"]),
+    (["search", "scene.json", "--weights", "w.pt"], ["--weights is for --perception learned"]),
+    (["occupancy", "scene.json", "--perception", "learned", "--grid", "4", "4", "4", "-o",
+      "o.npz"], ["--grid is for --perception exact"]),
+    (["search", "scene.json", "--perception", "learned", "--weights", "missing.pt"],
+     ["missing.pt does not exist"]),
+])
+def test_bad_perception_options(argv: list[str], fragments: list[str], work: Path, capsys,
+                                monkeypatch) -> None:
+    monkeypatch.chdir(work)
+    expect_error(capsys, argv, *fragments)
     assert files(work) == {"scene.json"}
 
 

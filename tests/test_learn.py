@@ -240,3 +240,28 @@ def test_cli_without_torch_says_how_to_install(tmp_path: Path) -> None:
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 2, r.stderr
     assert "pip install" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_shipped_weights_are_small_and_load_safely() -> None:
+    from laxray.perception.learned import DEFAULT_WEIGHTS
+
+    assert DEFAULT_WEIGHTS.is_file() and DEFAULT_WEIGHTS.stat().st_size <= 10 * 2**20
+    blob = torch.load(DEFAULT_WEIGHTS, weights_only=True)
+    assert blob["meta"]["command"].startswith("laxray train")
+    model, _, meta = load(DEFAULT_WEIGHTS)
+    assert meta["val"]["iou"] >= 0.79  # the paper's validation IoU, as recorded by training
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_shipped_network_agrees_with_exact_occupancy(seed: int) -> None:
+    from laxray.perception.belief import ExactPerception
+
+    scene = generate_scene(5, 100 + seed)  # the paper's scenes: the target starts hidden
+    obs = render(scene).without_truth()
+    exact = ExactPerception().update(obs).p
+    learned = LearnedPerception().update(obs).p
+    # most of the network's mass lies where the exact distribution says the target can be
+    assert learned[exact > 0].sum() > 0.7
+    both = np.minimum(exact / exact.max(), learned / learned.max()).sum()
+    either = np.maximum(exact / exact.max(), learned / learned.max()).sum()
+    assert both / either > 0.3
