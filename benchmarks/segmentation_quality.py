@@ -6,13 +6,18 @@ Run from the repository root::
     python benchmarks/segmentation_quality.py --scenes 200
 
 Scenes come from the paper's distribution (2, 4, 6, 8 occluders; the target may be visible),
-rendered at 256 x 256. Each scene is segmented from depth alone in four conditions: the
+rendered at 256 x 256. Each scene is segmented from depth alone in five conditions: the
 default camera; a jittered camera (the paper's random camera positions); a jittered camera
-with depth noise of 1 mm at 1 m growing as depth squared (``noise=0.001``); and 2 % of the
-readings dropped (NaN). The score is the mean IoU over visible bodies (at least 20 pixels) of
-the best-matching region (:func:`laxray.perception.segment.segmentation_iou`), averaged over
-scenes. Target detection is the IoU of :func:`~laxray.perception.segment.detect_target` with
-the true visible target mask, over the scenes where at least 20 target pixels are visible.
+with depth noise of 1 mm at 1 m growing as depth squared (``noise=0.001``); 2 % of the
+readings dropped (NaN); and the jittered camera seen through laxray's PrimeSense-like sensor
+model (:data:`laxray.sensor.PRIMESENSE`: quadratic noise, quantisation, shadows, dropouts;
+segmented with ``noise=PRIMESENSE.effective_sigma``; drawn from its own random stream, so the
+other columns do not depend on it), where pixels without a reading count against the IoU.
+The score is the mean IoU over visible bodies (at least 20 pixels) of the best-matching
+region (:func:`laxray.perception.segment.segmentation_iou`), averaged over scenes. Target
+detection is the IoU of :func:`~laxray.perception.segment.detect_target` with the true
+visible target mask, over the scenes where at least 20 target pixels are visible (also on
+the PrimeSense model's noisy colour image).
 The project's aim: mean IoU >= 0.9.
 """
 
@@ -28,8 +33,10 @@ from speed_search import machine
 
 from laxray import generate_scene, render
 from laxray.perception.segment import detect_target, segment_depth, segmentation_iou
+from laxray.sensor import PRIMESENSE
 
-CONDITIONS = ("default camera", "jittered camera", "jittered + noise", "2 % dropped")
+CONDITIONS = ("default camera", "jittered camera", "jittered + noise", "2 % dropped",
+              "PrimeSense model")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,9 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"machine: {machine()}")
     print(f"command: python {shlex.join(sys.argv)}")
     rng = np.random.default_rng(args.seed)
+    sensor_rng = np.random.default_rng([args.seed, 1])
     counts = (2, 4, 6, 8)
     scores = {(c, k): [] for c in counts for k in CONDITIONS}
     det: list[float] = []
+    det_noisy: list[float] = []
     false_pos = hidden = 0
     times: list[float] = []
     seed = args.seed
@@ -70,6 +79,13 @@ def main(argv: list[str] | None = None) -> int:
             holes[rng.random(holes.shape) < 0.02] = np.nan
             lab = segment_depth(holes, obs.camera, obs.shelf)
             scores[(c, CONDITIONS[3])].append(segmentation_iou(lab, obs.segmentation)[0])
+
+            depth_n, rgb_n = PRIMESENSE.apply(jit.depth, jit.rgb, sensor_rng, jit.camera)
+            lab = segment_depth(depth_n, jit.camera, jit.shelf, noise=PRIMESENSE.effective_sigma)
+            scores[(c, CONDITIONS[4])].append(segmentation_iou(lab, jit.segmentation)[0])
+            if jit.target_mask.sum() >= 20:
+                m = detect_target(rgb_n)
+                det_noisy.append(float((m & jit.target_mask).sum() / (m | jit.target_mask).sum()))
 
             mask, truth = detect_target(obs.rgb), obs.target_mask
             if truth.sum() >= 20:
@@ -98,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"target detection IoU (target >= 20 px visible, {len(det)} scenes): mean "
           f"{np.mean(det):.3f}, worst {np.min(det):.3f}; false detections on {false_pos} of "
           f"{hidden} scenes with the target hidden")
+    print(f"target detection IoU on the PrimeSense model's colour image ({len(det_noisy)} "
+          f"scenes): mean {np.mean(det_noisy):.3f}, worst {np.min(det_noisy):.3f}")
     return 0 if ok else 1
 
 
