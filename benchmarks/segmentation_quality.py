@@ -53,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     scores = {(c, k): [] for c in counts for k in CONDITIONS}
     det: list[float] = []
     det_noisy: list[float] = []
+    read_only: list[float] = []
     false_pos = hidden = 0
     times: list[float] = []
     seed = args.seed
@@ -83,6 +84,10 @@ def main(argv: list[str] | None = None) -> int:
             depth_n, rgb_n = PRIMESENSE.apply(jit.depth, jit.rgb, sensor_rng, jit.camera)
             lab = segment_depth(depth_n, jit.camera, jit.shelf, noise=PRIMESENSE.effective_sigma)
             scores[(c, CONDITIONS[4])].append(segmentation_iou(lab, jit.segmentation)[0])
+            # the same, judged only where the sensor gave a reading (holes are nobody's)
+            truth_read = np.where(np.isfinite(depth_n), jit.segmentation, 0)
+            read_only.append(segmentation_iou(np.where(np.isfinite(depth_n), lab, 0),
+                                              truth_read)[0])
             if jit.target_mask.sum() >= 20:
                 m = detect_target(rgb_n)
                 det_noisy.append(float((m & jit.target_mask).sum() / (m | jit.target_mask).sum()))
@@ -110,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     ok = np.nanmean(allv) >= 0.9
     print(f"aim mean IoU >= 0.9 (default camera): {np.nanmean(allv):.3f} "
           f"{'PASS' if ok else 'FAIL'}")
+    print(f"PrimeSense model, IoU over the pixels with a reading only: "
+          f"{np.nanmean(read_only):.3f} (worst {np.nanmin(read_only):.2f})")
     print(f"segment_depth time, 256 x 256, median: {1000 * np.median(times[1:]):.2f} ms")
     print(f"target detection IoU (target >= 20 px visible, {len(det)} scenes): mean "
           f"{np.mean(det):.3f}, worst {np.min(det):.3f}; false detections on {false_pos} of "
