@@ -134,6 +134,10 @@ def test_train_writes_weights_checkpoint_and_resumes(data: Path, tmp_path: Path)
     meta2 = train(data / "train", data / "val", out, cfg2, resume=True, progress=False,
                   log=lines.append)
     assert meta2["history"] == meta["history"]  # nothing left to do after epoch 1 of 1
+    (tmp_path / "m.pt.ckpt").write_bytes(b"damaged")
+    with pytest.raises(DataError, match="not a readable checkpoint"):
+        train(data / "train", data / "val", out, cfg2, resume=True, progress=False,
+              log=lines.append)
 
 
 def test_resumed_training_equals_uninterrupted(data: Path, tmp_path: Path) -> None:
@@ -148,7 +152,7 @@ def test_resumed_training_equals_uninterrupted(data: Path, tmp_path: Path) -> No
     with pytest.raises(KeyboardInterrupt):
         train(data / "train", data / "val", tmp_path / "b.pt", cfg, progress=False,
               log=stop_after_first_epoch)
-    assert torch.load(tmp_path / "b.pt.ckpt", weights_only=False)["epoch"] == 1
+    assert torch.load(tmp_path / "b.pt.ckpt", weights_only=True)["epoch"] == 1
     resumed = train(data / "train", data / "val", tmp_path / "b.pt", cfg, resume=True,
                     progress=False, log=lambda s: None)
     assert [h["train_loss"] for h in resumed["history"]] == pytest.approx(

@@ -264,7 +264,11 @@ def train(train_dir: str | os.PathLike, val_dir: str | os.PathLike, out: str | o
     start_epoch, elapsed, best = 0, 0.0, -1.0
     rng = np.random.default_rng(config.seed)
     if resume:
-        ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        try:  # plain data and tensors only: reading a checkpoint never runs code from it
+            ck = torch.load(ckpt_path, map_location="cpu", weights_only=True)
+        except Exception as exc:  # torch raises many kinds for a damaged file
+            raise DataError(f"{ckpt_path} is not a readable checkpoint ({type(exc).__name__}); "
+                            "remove it to start over") from None
         if ck["config"] != _config_dict(config):
             raise DataError(f"{ckpt_path} was made with other settings ({ck['config']}); "
                             "resume with the same ones")
