@@ -12,13 +12,14 @@ Run ``laxray --help`` or ``laxray COMMAND --help`` for the options.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import json
 import math
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 #: Exit status of a bad argument or a bad input.
@@ -264,6 +265,28 @@ def _check_output_folder(folder: Path, what: str | None = None) -> None:
                        f"{exc.strerror or exc}") from None
     os.close(fd)
     os.unlink(probe)
+
+
+@contextlib.contextmanager
+def _output_folder(folder: Path, what: str) -> Iterator[None]:
+    """Create ``folder`` if missing and check it can be written; if the work inside the block
+    fails, remove the folder again when this created it and nothing was written there."""
+    created = not folder.exists()
+    if created:
+        try:
+            folder.mkdir(parents=True)
+        except OSError as exc:
+            raise CLIError(f"cannot create folder {folder}: {exc.strerror or exc}") from None
+    try:
+        _check_output_folder(folder, what=what)
+        yield
+    except BaseException:
+        if created:
+            try:
+                folder.rmdir()  # only succeeds when nothing was written
+            except OSError:
+                pass
+        raise
 
 
 def _write_bytes(path: Path, data: bytes) -> None:
@@ -611,23 +634,11 @@ def _cmd_show(args: argparse.Namespace) -> int:
     perception = make_cli_perception(args)
     if args.noise:
         perception.allow_missing = True  # a real sensor's frame has pixels without a reading
-    created = folder is not None and not folder.exists()
-    if created:
-        try:
-            folder.mkdir(parents=True)
-        except OSError as exc:
-            raise CLIError(f"cannot create folder {folder}: {exc.strerror or exc}") from None
-    try:
-        if folder is not None:
-            _check_output_folder(folder, what="--frames")
+    if folder is None:
+        _show(args, scene, perception, gif, None)
+        return 0
+    with _output_folder(folder, "--frames"):
         _show(args, scene, perception, gif, folder)
-    except BaseException:
-        if created:
-            try:
-                folder.rmdir()  # only succeeds when nothing was written
-            except OSError:
-                pass
-        raise
     return 0
 
 
@@ -695,22 +706,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     folder = Path(args.out)
     if folder.exists() and not folder.is_dir():
         raise CLIError(f"--out {folder} exists and is not a folder")
-    created = not folder.exists()
-    if created:
-        try:
-            folder.mkdir(parents=True)
-        except OSError as exc:
-            raise CLIError(f"cannot create folder {folder}: {exc.strerror or exc}") from None
-    try:
-        _check_output_folder(folder, what="--out")
+    with _output_folder(folder, "--out"):
         png, scene_path = _demo(args, folder)
-    except BaseException:
-        if created:
-            try:
-                folder.rmdir()  # only succeeds when nothing was written
-            except OSError:
-                pass
-        raise
     print(f"wrote {png}")
     print(f"wrote {scene_path}")
     return 0
