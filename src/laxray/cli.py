@@ -194,14 +194,27 @@ def add_perception_options(p: argparse.ArgumentParser) -> None:
                         "with laxray)")
 
 
+def _check_weights_option(args: argparse.Namespace) -> None:
+    if args.weights is not None and args.perception != "learned":
+        raise CLIError("--weights is for --perception learned")
+
+
+def perception_name(args: argparse.Namespace) -> str:
+    """The perception ``--perception``/``--weights`` name as a string for workers and records:
+    ``exact``, ``learned`` (the shipped network) or ``learned:<absolute weights path>``."""
+    _check_weights_option(args)
+    if args.weights is not None:
+        return f"learned:{Path(args.weights).resolve()}"
+    return args.perception
+
+
 def make_cli_perception(args: argparse.Namespace, fusion: str = "min"):
     """The perception ``--perception``/``--weights`` ask for, built now (before long work), with
     a missing torch or a bad weights file reported as a :class:`CLIError`."""
     from .learn import TorchMissing
     from .search import make_perception
 
-    if args.weights is not None and args.perception != "learned":
-        raise CLIError("--weights is for --perception learned")
+    _check_weights_option(args)
     try:
         return make_perception(args.perception, fusion, args.weights)
     except (TorchMissing, ValueError) as exc:
@@ -517,8 +530,7 @@ def _cmd_occupancy(args: argparse.Namespace) -> int:
     if png.is_dir():
         raise CLIError(f"{png}, the picture written beside {out}, is a folder")
     learned = args.perception == "learned"
-    if args.weights is not None and not learned:
-        raise CLIError("--weights is for --perception learned")
+    _check_weights_option(args)
     if learned and args.grid is not None:
         raise CLIError("--grid is for --perception exact (the network has no pose grid)")
     scene = _load_scene(args.scene)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from .sim.generate import TARGET_SIZE
 
@@ -80,18 +79,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
     """Plan one push and print it as JSON."""
     import numpy as np
 
-    from .cli import CLIError, _check_output_file, _json_default
+    from .cli import CLIError, _check_output_file, _json_default, perception_name
     from .frames_io import FrameError, read_camera, read_depth, read_pose, read_rgb, read_shelf
     from .perception.frame import TargetColour
     from .perception.segment import DEFAULT_TARGET_HUE
     from .plan import PlanError, PlanState, plan_step
 
     state_path = _check_output_file(args.state)
-    if args.weights is not None and args.perception != "learned":
-        raise CLIError("--weights is for --perception learned")
-    perception = args.perception
-    if args.weights is not None:
-        perception = f"learned:{Path(args.weights).resolve()}"
+    perception = perception_name(args)
     try:
         camera = read_camera(args.camera)
         shelf = read_shelf(args.shelf)

@@ -128,13 +128,11 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
     folder = Path(args.out)
     _check_out(folder)
-    perception = args.perception
-    if perception == "learned" or args.weights is not None:
-        from ..cli import make_cli_perception
+    from ..cli import make_cli_perception, perception_name
 
+    perception = perception_name(args)
+    if perception != "exact":
         make_cli_perception(args, args.fusion)  # torch and the weights, checked before any work
-        if args.weights is not None:
-            perception = f"learned:{Path(args.weights).resolve()}"
     policies = list(dict.fromkeys(args.policies))
     counts = list(dict.fromkeys(args.counts))
     command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["benchmark"] else \

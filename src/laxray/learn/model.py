@@ -153,6 +153,18 @@ def build(config: ModelConfig = ModelConfig()) -> Any:
     return OccupancyNet(config)
 
 
+def predict(model: Any, x: np.ndarray, batch_size: int = 16) -> np.ndarray:
+    """``sigmoid`` of the network's output for encoded inputs ``x`` (:func:`encode`), in
+    batches: the peak-1 occupancy estimates, ``(n, h, w)`` float32."""
+    torch = require_torch()
+    out = np.empty((len(x),) + x.shape[2:], dtype=np.float32)
+    with torch.inference_mode():
+        for i in range(0, len(x), batch_size):
+            logits = model(torch.from_numpy(x[i:i + batch_size]))
+            out[i:i + batch_size] = torch.sigmoid(logits).numpy()
+    return out
+
+
 def save(path: str | os.PathLike, model: Any, norm: InputNorm, meta: dict[str, Any]) -> None:
     """Write the weights file atomically (loadable with ``weights_only=True``)."""
     torch = require_torch()

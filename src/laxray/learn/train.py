@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from . import require_torch
-from .model import InputNorm, ModelConfig, build, encode
+from .model import InputNorm, ModelConfig, build, encode, predict
 
 THRESHOLD = 0.1
 
@@ -153,16 +153,6 @@ def metrics(pred: np.ndarray, label: np.ndarray, threshold: float = THRESHOLD,
     return {"iou": i10, "accuracy": acc, "iou50": i50, "soft_iou": soft}
 
 
-def predict_maps(model: Any, x: np.ndarray, batch_size: int = 16) -> np.ndarray:
-    """``sigmoid`` of the network's output for inputs ``x`` (peak-1 occupancy estimates)."""
-    torch = require_torch()
-    out = []
-    with torch.inference_mode():
-        for i in range(0, len(x), batch_size):
-            out.append(torch.sigmoid(model(torch.from_numpy(x[i:i + batch_size]))).numpy())
-    return np.concatenate(out) if out else np.zeros((0,) + x.shape[2:], dtype=np.float32)
-
-
 def evaluate(model: Any, split: Split, norm: InputNorm, batch_size: int = 16,
              ) -> dict[str, float]:
     """Mean metrics of ``model`` on every image of ``split`` (and split by visibility)."""
@@ -171,7 +161,7 @@ def evaluate(model: Any, split: Split, norm: InputNorm, batch_size: int = 16,
     for i in range(0, len(split), batch_size):
         idx = np.arange(i, min(i + batch_size, len(split)))
         x, y = split.batch(idx, norm=norm)
-        for k, v in metrics(predict_maps(model, x, batch_size), y).items():
+        for k, v in metrics(predict(model, x, batch_size), y).items():
             per.setdefault(k, []).append(v)
     vals = {k: np.concatenate(v) for k, v in per.items()}
     hidden = split.visible_fraction == 0

@@ -76,15 +76,9 @@ class LearnedOccupancy:
     def maps(self, depth: np.ndarray, mask: np.ndarray, target_size: Any) -> np.ndarray:
         """Peak-1 occupancy estimates, ``(n, h, w)``, for ``(n, h, w)`` depth (metres, NaN =
         no reading) and masks."""
-        from ..learn.model import encode
+        from ..learn.model import encode, predict
 
-        x = encode(depth, mask, target_size, self.norm)
-        out = np.empty((len(x),) + x.shape[2:], dtype=np.float32)
-        with self.torch.inference_mode():
-            for i in range(0, len(x), self.batch_size):
-                logits = self.model(self.torch.from_numpy(x[i:i + self.batch_size]))
-                out[i:i + self.batch_size] = self.torch.sigmoid(logits).numpy()
-        return out
+        return predict(self.model, encode(depth, mask, target_size, self.norm), self.batch_size)
 
     def distributions(self, depth: np.ndarray, mask: np.ndarray, target_size: Any,
                       ) -> np.ndarray:
