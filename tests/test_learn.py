@@ -140,6 +140,17 @@ def test_train_writes_weights_checkpoint_and_resumes(data: Path, tmp_path: Path)
               log=lines.append)
 
 
+def test_train_measures_the_test_split_and_reads_it_first(data: Path, tmp_path: Path) -> None:
+    cfg = TrainConfig(epochs=1, batch_size=2, widths=TINY.widths)
+    with pytest.raises(DataError, match="no manifest.json"):  # before any training
+        train(data / "train", data / "val", tmp_path / "x.pt", cfg, progress=False,
+              log=lambda s: None, test_dir=tmp_path / "missing")
+    assert not (tmp_path / "x.pt.ckpt").exists()
+    meta = train(data / "train", data / "val", tmp_path / "t.pt", cfg, progress=False,
+                 log=lambda s: None, test_dir=data / "val")
+    assert meta["test"]["images"] == 2 and load(tmp_path / "t.pt")[2]["test"] == meta["test"]
+
+
 def test_resumed_training_equals_uninterrupted(data: Path, tmp_path: Path) -> None:
     cfg = TrainConfig(epochs=2, batch_size=2, widths=TINY.widths)
     full = train(data / "train", data / "val", tmp_path / "a.pt", cfg, progress=False,

@@ -151,7 +151,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     """Train, print a line per epoch and the final figures."""
     from ..cli import CLIError, _check_output_file
     from . import TorchMissing, require_torch
-    from .train import DataError, TrainConfig, evaluate, load_split, train
+    from .train import DataError, TrainConfig, train
 
     try:
         require_torch()
@@ -171,7 +171,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     try:
         meta = train(train_dir, val_dir, out, config, resume=args.resume,
                      progress=not args.no_progress, command=command,
-                     log=lambda line: print(line, flush=True))
+                     log=lambda line: print(line, flush=True), test_dir=test_dir)
     except DataError as exc:
         raise CLIError(str(exc)) from None
     except KeyboardInterrupt:
@@ -181,16 +181,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"wrote {out}: best epoch {meta['epoch']} of {meta['epochs_done']}, "
           f"{meta['wall_seconds'] / 60:.1f} min of training")
     print(f"validation: {_format_metrics(meta['val'])}")
-    if test_dir is not None:
-        from .model import load, save
-
-        try:
-            test = load_split(test_dir)
-        except DataError as exc:
-            raise CLIError(str(exc)) from None
-        model, norm, meta = load(out)
-        meta["test"] = evaluate(model, test, norm)
-        save(out, model, norm, meta)
+    if "test" in meta:
         print(f"test: {_format_metrics(meta['test'])}")
     return 0
 

@@ -209,7 +209,7 @@ def _fit_norm(split: Split) -> InputNorm:
 def train(train_dir: str | os.PathLike, val_dir: str | os.PathLike, out: str | os.PathLike,
           config: TrainConfig = TrainConfig(), resume: bool = False,
           log: Callable[[str], None] = print, progress: bool = True,
-          command: str = "") -> dict[str, Any]:
+          command: str = "", test_dir: str | os.PathLike | None = None) -> dict[str, Any]:
     """Train the occupancy network, checkpointing every epoch; returns the weights' metadata.
 
     Parameters
@@ -228,6 +228,9 @@ def train(train_dir: str | os.PathLike, val_dir: str | os.PathLike, out: str | o
         A progress bar over each epoch's batches.
     command : str
         Recorded in the weights' metadata.
+    test_dir : str or os.PathLike, optional
+        A test split (read before training starts), on which the best epoch is measured at
+        the end (``meta["test"]``).
     """
     torch = require_torch()
     from ..scene import write_atomic
@@ -241,6 +244,7 @@ def train(train_dir: str | os.PathLike, val_dir: str | os.PathLike, out: str | o
     if resume and not ckpt_path.exists():
         raise DataError(f"nothing to resume: {ckpt_path} does not exist")
     tr, va = load_split(train_dir), load_split(val_dir)
+    te = load_split(test_dir) if test_dir is not None else None
     torch.set_num_threads(os.cpu_count() or 1)
     torch.manual_seed(config.seed)
     model = build(ModelConfig(tuple(config.widths)))
@@ -325,6 +329,8 @@ def train(train_dir: str | os.PathLike, val_dir: str | os.PathLike, out: str | o
     # the best epoch's weights, with the whole run's history and time in their metadata
     best_model, best_norm, meta = load(out)
     meta.update({"history": history, "epochs_done": len(history), "wall_seconds": elapsed})
+    if te is not None:
+        meta["test"] = evaluate(best_model, te, best_norm, config.batch_size)
     save(out, best_model, best_norm, meta)
     return meta
 
