@@ -19,15 +19,13 @@ import sys
 import time
 
 import numpy as np
+from speed_search import machine
 
 TARGET_MS = 15.0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print its figures."""
-    sys.path.insert(0, "benchmarks")
-    from speed_search import machine
-
     from laxray import generate_scene, render
     from laxray.perception.learned import LearnedOccupancy
 
