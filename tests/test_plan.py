@@ -175,6 +175,19 @@ def test_render_png_needs_a_folder(frame: Path, capsys: pytest.CaptureFixture) -
     assert "-o OBS.npz" in capsys.readouterr().err
 
 
+def test_render_png_leaves_no_folder_on_failure(tmp_path: Path,
+                                                 capsys: pytest.CaptureFixture) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    out = tmp_path / "new" / "frames"
+    assert main(["render", str(bad), "--format", "png", "--out-dir", str(out)]) == 2
+    assert "bad.json" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
+    assert main(["render", str(tmp_path / "missing.json"), "--format", "png",
+                 "--out-dir", str(out)]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
+
+
 def test_search_cli_with_noise(frame: Path, capsys: pytest.CaptureFixture) -> None:
     assert main(["search", str(frame / "scene.json"), "--policy", "dar", "--noise",
                  "--max-steps", "3", "--json"]) == 0

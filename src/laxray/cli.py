@@ -284,7 +284,8 @@ def _check_output_folder(folder: Path, what: str | None = None) -> None:
 def _output_folder(folder: Path, what: str) -> Iterator[None]:
     """Create ``folder`` if missing and check it can be written; if the work inside the block
     fails, remove the folder again when this created it and nothing was written there."""
-    created = not folder.exists()
+    # the folders this creates, deepest first: the folder and any missing parents
+    created = [p for p in (folder, *folder.parents) if not p.exists()]
     if created:
         try:
             folder.mkdir(parents=True)
@@ -294,11 +295,11 @@ def _output_folder(folder: Path, what: str) -> Iterator[None]:
         _check_output_folder(folder, what=what)
         yield
     except BaseException:
-        if created:
+        for p in created:
             try:
-                folder.rmdir()  # only succeeds when nothing was written
+                p.rmdir()  # only succeeds when nothing was written
             except OSError:
-                pass
+                break
         raise
 
 
@@ -413,23 +414,8 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_render(args: argparse.Namespace) -> int:
-    if args.format == "png":
-        if args.out_dir is None or args.output is not None:
-            raise CLIError("--format png writes into a folder: give --out-dir DIR, not -o")
-        out = Path(args.out_dir)
-        if not out.exists():
-            try:
-                out.mkdir(parents=True)
-            except OSError as exc:
-                raise CLIError(f"--out-dir: cannot create {out}: {exc.strerror or exc}") \
-                    from None
-        _check_output_folder(out, what="--out-dir")
-    else:
-        if args.output is None or args.out_dir is not None:
-            raise CLIError("--format npz writes one file: give -o OBS.npz (--out-dir is for "
-                           "--format png)")
-        out = _check_output_file(args.output)
+def _rendered(args: argparse.Namespace):
+    """The scene file's observation, with sensor noise under ``--noise``."""
     scene = _load_scene(args.scene)
     from .render import render
 
@@ -440,18 +426,33 @@ def _cmd_render(args: argparse.Namespace) -> int:
         from .sensor import PRIMESENSE
 
         obs = PRIMESENSE.apply_to_observation(obs, np.random.default_rng(args.noise_seed))
-    if args.format == "png":
-        from .frames_io import write_frame
+    return obs
 
-        try:
-            files = write_frame(out, obs.depth, obs.rgb, obs.camera, obs.shelf)
-        except OSError as exc:
-            raise CLIError(f"cannot write into {out}: {exc.strerror or exc}") from None
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    if args.format == "png":
+        if args.out_dir is None or args.output is not None:
+            raise CLIError("--format png writes into a folder: give --out-dir DIR, not -o")
+        out = Path(args.out_dir)
+        # a folder this creates is removed again when the scene or the writing fails
+        with _output_folder(out, "--out-dir"):
+            obs = _rendered(args)
+            from .frames_io import write_frame
+
+            try:
+                files = write_frame(out, obs.depth, obs.rgb, obs.camera, obs.shelf)
+            except OSError as exc:
+                raise CLIError(f"cannot write into {out}: {exc.strerror or exc}") from None
         h, w = obs.shape
         print(f"wrote {', '.join(str(f) for f in files)}: {w} x {h}"
               f"{', PrimeSense-like noise' if args.noise else ''}; target size "
               f"{' '.join(f'{v:g}' for v in obs.target_size)} m")
         return 0
+    if args.output is None or args.out_dir is not None:
+        raise CLIError("--format npz writes one file: give -o OBS.npz (--out-dir is for "
+                       "--format png)")
+    out = _check_output_file(args.output)
+    obs = _rendered(args)
     _write_bytes(out, _observation_npz(obs))
     h, w = obs.shape
     amodal = int(obs.amodal_mask.sum()) if obs.amodal_mask is not None else 0
