@@ -4,9 +4,11 @@ Run from the repository root::
 
     python benchmarks/ablation_reveal.py                  # 200 scenes per count: ~20 min
     python benchmarks/ablation_reveal.py --scenes 50 --variants default "horizon 1"
+    python benchmarks/ablation_reveal.py --seeds 7 13 21 33 --counts 6 8 --scenes 100
 
 Every variant runs on the scenes of ``laxray benchmark`` (root seed 0 by default: scene ``i``
-with ``c`` occluders is ``laxray.bench.scene_seed(seed, c, i)``), with the benchmark's protocol
+with ``c`` occluders is ``laxray.bench.scene_seed(seed, c, i)``; ``--seeds`` pools several
+root seeds, as the design scenes were), with the benchmark's protocol
 (2, 4, 6, 8 occluders; success at 90 % visible within 10 pushes; exact perception). The
 ``default`` row is the policy ``laxray benchmark`` runs as ``reveal``, so it reproduces that
 column of the benchmark's table.
@@ -59,15 +61,18 @@ def main(argv: list[str] | None = None) -> int:
     """Run the variants and print their table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=200, help="scenes per count (default 200)")
-    ap.add_argument("--seed", type=int, default=0, help="root seed (default 0, the benchmark's)")
+    ap.add_argument("--seeds", "--seed", type=int, nargs="+", default=[0], metavar="SEED",
+                    help="root seeds, pooled (default 0, the benchmark's)")
+    ap.add_argument("--counts", type=int, nargs="+", default=list(COUNTS), metavar="N",
+                    help="occluder counts (default 2 4 6 8)")
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS),
                     metavar="NAME", help="variants to run (default: all)")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     print(f"machine: {machine()}")
     print(f"command: python {shlex.join(sys.argv)}")
-    jobs = [(v, c, i, args.seed) for i in range(args.scenes) for c in COUNTS
-            for v in args.variants]
+    jobs = [(v, c, i, root) for root in args.seeds for i in range(args.scenes)
+            for c in args.counts for v in args.variants]
     t0 = time.perf_counter()
     results = []
     with ProcessPoolExecutor(args.workers) as ex:
@@ -75,12 +80,13 @@ def main(argv: list[str] | None = None) -> int:
             results.append(r)
     print(f"{len(jobs)} episodes in {time.perf_counter() - t0:.0f} s")
     print()
-    print("| variant | mean success | 2 | 4 | 6 | 8 | mean steps | median decision |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| variant | mean success | " + " | ".join(str(c) for c in args.counts)
+          + " | mean steps | median decision |")
+    print("|---|---|" + "---|" * len(args.counts) + "---|---|")
     for v in args.variants:
         rows = [r for r in results if r[0] == v]
         rates, steps = [], []
-        for c in COUNTS:
+        for c in args.counts:
             cell = [r for r in rows if r[1] == c]
             rates.append(100 * np.mean([r[2] for r in cell]))
             steps.append(np.mean([r[3] for r in cell if r[2]]))
