@@ -208,15 +208,17 @@ def perception_name(args: argparse.Namespace) -> str:
     return args.perception
 
 
-def make_cli_perception(args: argparse.Namespace, fusion: str = "min"):
+def make_cli_perception(args: argparse.Namespace, fusion: str = "min",
+                        allow_missing: bool = False):
     """The perception ``--perception``/``--weights`` ask for, built now (before long work), with
-    a missing torch or a bad weights file reported as a :class:`CLIError`."""
+    a missing torch or a bad weights file reported as a :class:`CLIError`; ``allow_missing``
+    as :func:`laxray.search.make_perception` (for a noisy sensor's frames)."""
     from .learn import TorchMissing
     from .search import make_perception
 
     _check_weights_option(args)
     try:
-        return make_perception(args.perception, fusion, args.weights)
+        return make_perception(args.perception, fusion, args.weights, allow_missing)
     except (TorchMissing, ValueError) as exc:
         raise CLIError(str(exc)) from None
 
@@ -587,13 +589,13 @@ def _cmd_search(args: argparse.Namespace) -> int:
     scene = _load_scene(args.scene)
     from .search import search
 
-    perception = make_cli_perception(args, args.fusion)
+    # a real sensor's frame has pixels without a reading
+    perception = make_cli_perception(args, args.fusion, allow_missing=args.noise)
     noise = None
     if args.noise:
         from .sensor import PRIMESENSE
 
         noise = PRIMESENSE
-        perception.allow_missing = True  # a real sensor's frame has pixels without a reading
     episode = search(scene, args.policy, perception, max_steps=args.max_steps,
                      success=args.success, fusion=args.fusion, noise=noise,
                      noise_seed=args.noise_seed)
@@ -644,9 +646,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
     if folder is not None and folder.exists() and not folder.is_dir():
         raise CLIError(f"--frames {folder} exists and is not a folder")
     scene = _load_scene(args.scene)
-    perception = make_cli_perception(args)
-    if args.noise:
-        perception.allow_missing = True  # a real sensor's frame has pixels without a reading
+    # a real sensor's frame has pixels without a reading
+    perception = make_cli_perception(args, allow_missing=args.noise)
     if folder is None:
         _show(args, scene, perception, gif, None)
         return 0
