@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from .env import DIRECTIONS, MAX_SLOTS, observation_from_dict, slot_labels
-from .perception.belief import Belief, ExactPerception, Perception
+from .perception.belief import Belief, Perception
 from .policy.actions import Action
 from .policy.base import Policy, make_policy
 
@@ -71,12 +71,10 @@ class Agent:
         self.policy = make_policy(policy)
         self.kind = kind
         self.max_slots = int(max_slots)
-        if perception == "exact" and weights is None:
-            self.perception: Perception = ExactPerception(allow_missing=True)
-        else:
-            from .search import make_perception
+        from .search import make_perception
 
-            self.perception = make_perception(perception, "min", weights, allow_missing=True)
+        self.perception: Perception = make_perception(perception, "min", weights,
+                                                      allow_missing=True)
         self.reset()
 
     @property

@@ -36,7 +36,7 @@ from gymnasium import spaces
 
 from .camera import Camera
 from .observation import Observation
-from .perception.belief import Belief, ExactPerception, Perception
+from .perception.belief import Belief, Perception
 from .perception.frame import robot_view
 from .policy.actions import Action, BodyView, body_views, candidates
 from .render import render, visible_fraction
@@ -577,8 +577,6 @@ def _as_scene(scene: Scene | str | Path) -> Scene:
 
 def _make_perception(perception: str | Perception) -> Perception:
     # a noisy sensor leaves pixels without a reading: they count as unknown
-    if perception == "exact":
-        return ExactPerception(allow_missing=True)
     from .search import make_perception
 
     return make_perception(perception, allow_missing=True)
