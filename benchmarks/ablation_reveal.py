@@ -34,6 +34,9 @@ from laxray.sim import generate_scene
 #: Variant name -> keyword arguments of :class:`Reveal` (changes from its defaults).
 VARIANTS: dict[str, dict] = {
     "default": {},
+    "no learned risk (rank by value)": {"risk": 0.0},
+    "risk weight 1": {"risk": 1.0},
+    "risk weight 4": {"risk": 4.0},
     "horizon 1 (no lookahead)": {"horizon": 1},
     "horizon 3": {"horizon": 3, "beam": 4},
     "discount 1 (no preference for sooner)": {"discount": 1.0},

@@ -118,7 +118,7 @@ def test_reveal_finds_targets_and_is_deterministic():
 
 
 def test_collision_test_against_a_brute_force_sampling():
-    from laxray.policy.reveal import _collisions
+    from laxray.policy.sweeps import _collisions
 
     rng = np.random.default_rng(3)
     poses = np.column_stack([rng.uniform(-0.2, 0.2, 300), rng.uniform(0.1, 0.5, 300),

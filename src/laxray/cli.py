@@ -930,10 +930,12 @@ def build_parser() -> argparse.ArgumentParser:
     from .bench.command import add_parser as add_benchmark
     from .learn.command import add_parser as add_dataset
     from .learn.command import add_train_parsers
+    from .learn.risk_command import add_parser as add_train_risk
 
     add_benchmark(sub)
     add_dataset(sub)
     add_train_parsers(sub)
+    add_train_risk(sub)
     return parser
 
 
@@ -958,7 +960,8 @@ def main(argv: list[str] | None = None) -> int:
     if not argv:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
-              "occupancy, search, show, plan, benchmark, dataset, train, evaluate "
+              "occupancy, search, show, plan, benchmark, dataset, train, evaluate, "
+              "train-risk "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:

@@ -1,4 +1,5 @@
-"""Learned occupancy: training data from FOSS, the network, its training and its weights.
+"""Learned occupancy: training data from FOSS, the network, its training and its weights; and
+the oracle-labelled training data of REVEAL's risk model (:mod:`laxray.learn.risk`, no torch).
 
 Everything that needs torch imports it through :func:`require_torch`, so that the core install
 works without it and asking for the network says how to get it.

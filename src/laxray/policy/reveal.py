@@ -23,6 +23,12 @@ probability that the target will be at least ``success`` visible.
   less deep where a neighbour blocks its usual way in, and a body pushed towards a wall stops
   a blade's width (plus clearances, 0.02 m) short of it, so that it can be pushed back. A push
   that would cover the visible part of the target more is taken only when no other is left.
+* **Risk.** The prediction cannot see a push run a body into the hidden target or jam it
+  against a wall, after which nothing reveals the target; a learned model
+  (:class:`~laxray.policy.risk.RiskModel`, fitted on oracle-labelled FOSS searches by
+  ``laxray train-risk``) gives the chance ``P(lost)`` of that from what the observation shows
+  of the push. Of the ``risk_top`` pushes of highest ``V``, the one of highest
+  ``V - risk P(lost)`` is taken.
 
 Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share
 of the surviving poses, then to the longer push. Three further ideas are options, off by
@@ -32,6 +38,8 @@ run into as not revealed (``collisions``).
 """
 
 from __future__ import annotations
+
+import os
 
 import numba as nb
 import numpy as np
@@ -43,6 +51,8 @@ from .actions import Action, BodyView, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
 from .options import push_options
+from .risk import RiskModel, push_features, shipped_risk_model
+from .sweeps import _collisions, push_sweep
 
 
 @nb.njit(cache=True)
@@ -61,80 +71,6 @@ def _visible_shares(index, depth, start, poses, predicted, tol):
                 seen += 1
         out[k] = seen / (b - a)
     return out
-
-
-@nb.njit(cache=True)
-def _collisions(poses, candidates, half_x, half_y, seg):
-    """Which candidate poses' footprints meet one of the horizontal segments ``(y, x0, x1)``."""
-    out = np.zeros(candidates.shape[0], dtype=np.bool_)
-    reach = (half_x * half_x + half_y * half_y) ** 0.5
-    for k in range(candidates.shape[0]):
-        i = candidates[k]
-        px = poses[i, 0]
-        py = poses[i, 1]
-        c = np.cos(poses[i, 2])
-        s = np.sin(poses[i, 2])
-        for m in range(seg.shape[0]):
-            dy = seg[m, 0] - py
-            if abs(dy) > reach or seg[m, 2] < px - reach or seg[m, 1] > px + reach:
-                continue
-            # the footprint's chord along this line: |c dx + s dy| <= a and |-s dx + c dy| <= b
-            lo, hi = -np.inf, np.inf
-            if abs(c) > 1e-12:
-                u0, u1 = (-half_x - s * dy) / c, (half_x - s * dy) / c
-                lo, hi = max(lo, min(u0, u1)), min(hi, max(u0, u1))
-            elif abs(s * dy) > half_x:
-                continue
-            if abs(s) > 1e-12:
-                w0, w1 = (c * dy - half_y) / s, (c * dy + half_y) / s
-                lo, hi = max(lo, min(w0, w1)), min(hi, max(w0, w1))
-            elif abs(c * dy) > half_y:
-                continue
-            if lo <= hi and lo <= seg[m, 2] - px and hi >= seg[m, 1] - px:
-                out[k] = True
-                break
-    return out
-
-
-def swept_segments(points: np.ndarray, shift: float, max_z: float,
-                   bin_size: float = 0.005) -> np.ndarray:
-    """Horizontal segments ``(y, x0, x1)`` that points sweep when moved ``shift`` along x.
-
-    Points above ``max_z`` pass over the target and are left out; the rest are binned by depth
-    ``y``, and each bin sweeps from its leftmost to its rightmost point, extended by the move.
-    """
-    pts = points[points[:, 2] <= max_z]
-    if len(pts) == 0 or shift == 0:
-        return np.zeros((0, 3))
-    bins = np.floor(pts[:, 1] / bin_size).astype(np.int64)
-    order = np.argsort(bins, kind="stable")
-    bins, pts = bins[order], pts[order]
-    starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
-    lo = np.minimum.reduceat(pts[:, 0], starts)
-    hi = np.maximum.reduceat(pts[:, 0], starts)
-    y = np.add.reduceat(pts[:, 1], starts) / np.diff(np.r_[starts, len(pts)])
-    if shift > 0:
-        hi = hi + shift
-    else:
-        lo = lo + shift
-    return np.stack([y, lo, hi], axis=1)
-
-
-def push_sweep(obs: Observation, action: Action, views: dict[int, BodyView],
-               blade_thickness: float = 0.01) -> np.ndarray:
-    """What a planned push sweeps through: the blade plate from the open front to its tip,
-    and the seen points of every body it moves, as segments ``(y, x0, x1)``."""
-    members = [action.label, *action.group]
-    each = ([action.sign * abs(v) for v in action.shifts] if action.shifts
-            else [action.body_shift] * len(members))
-    segs = [swept_segments(views[m].points, d, obs.target_size[2])
-            for m, d in zip(members, each, strict=True) if m in views]
-    t2 = blade_thickness / 2
-    x, travel = action.start[0], action.sign * action.distance
-    ys = np.arange(0.0, action.start[1], 0.005)
-    lo, hi = min(x, x + travel) - t2, max(x, x + travel) + t2
-    segs.append(np.stack([ys, np.full_like(ys, lo), np.full_like(ys, hi)], axis=1))
-    return np.concatenate(segs)
 
 
 class Reveal(Policy):
@@ -165,6 +101,14 @@ class Reveal(Policy):
     last_resort : bool
         When every push would cover more of the visible target, take the best of them instead
         of ending the search.
+    risk : float
+        Weight of the learned chance that a push loses the search
+        (:class:`~laxray.policy.risk.RiskModel`): of the ``risk_top`` pushes of highest value,
+        the one of highest ``value - risk * P(lost)`` is taken. 0 ranks by value alone.
+    risk_top : int
+        Pushes re-ranked by risk.
+    risk_model : RiskModel or path, optional
+        The model (default: the shipped one, loaded when first needed).
     """
 
     def __init__(self, horizon: int = 2, beam: int = 6, success: float = 0.9,
@@ -172,13 +116,22 @@ class Reveal(Policy):
                  fractions: tuple[float, ...] = (1.0,),
                  insertions: tuple[float, ...] = (0.5, 0.2), memory: bool = True,
                  collisions: bool = False, sweep: bool = False, wall_margin: float = 0.02,
-                 last_resort: bool = True) -> None:
+                 last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
+                 risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
         if beam < 1:
             raise ValueError(f"beam must be at least 1, got {beam}")
         if not 0.0 < discount <= 1.0:
             raise ValueError(f"discount must be in (0, 1], got {discount}")
+        if not risk >= 0.0:
+            raise ValueError(f"risk must be >= 0, got {risk}")
+        if risk_top < 1:
+            raise ValueError(f"risk_top must be at least 1, got {risk_top}")
+        self.risk = float(risk)
+        self.risk_top = int(risk_top)
+        self._risk_model = (RiskModel.load(risk_model) if isinstance(risk_model, str | os.PathLike)
+                            else risk_model)
         self.discount = float(discount)
         self.horizon = int(horizon)
         self.beam = int(beam)
@@ -194,6 +147,13 @@ class Reveal(Policy):
         self.last_resort = last_resort
         self.name = "reveal" if horizon == 2 else f"reveal-{self.horizon}"
         self.reset()
+
+    @property
+    def risk_model(self) -> RiskModel:
+        """The learned risk model (the shipped one unless another was given)."""
+        if self._risk_model is None:
+            self._risk_model = shipped_risk_model()
+        return self._risk_model
 
     def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode."""
@@ -281,26 +241,45 @@ class Reveal(Policy):
                 break
         return best
 
-    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
-               views: list[BodyView]) -> Action | None:
-        """The first push of the plan most likely to reveal the target."""
-        table, poses = self.surviving(obs)
-        # with last_resort, when every push would hide more of the target, take the best of
-        # them rather than give up (it may open the way for the next)
+    def ranked(self, obs: Observation, table: PoseTable, poses: np.ndarray,
+               actions: list[Action], views: list[BodyView],
+               ) -> list[tuple[float, float, float, Action]]:
+        """``(value, R, soft, action)`` of every push, best first (REVEAL's own order).
+
+        ``value`` is ``R + discount (1 - R) V*`` over the horizon, ``soft`` the expected visible
+        share of the surviving poses after the push. With ``last_resort``, the pushes that
+        would cover the visible target more are ranked when no other is left.
+        """
         scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort)
-        if not scored:
-            return None
-        if self.horizon == 1:
-            return scored[0][2]
-        best, best_key = None, None
+        out = []
         for i, (r, soft, a, pred, revealed) in enumerate(scored):
             later = 0.0
-            if r < 1.0 - 1e-12 and i < 2 * self.beam:
+            if self.horizon > 1 and r < 1.0 - 1e-12 and i < 2 * self.beam:
                 later = self._value(pred, table, poses[~revealed], self.horizon - 1)
-            key = (r + self.discount * (1.0 - r) * later, r, soft)
-            if best_key is None or key > best_key:
-                best, best_key = a, key
-        return best
+            out.append((r + self.discount * (1.0 - r) * later, r, soft, a))
+        # stable: among equal keys the order of _scored (longer push first) stands
+        out.sort(key=lambda t: t[:3], reverse=True)
+        return out
+
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
+        """The first push of the plan most likely to reveal the target, less the learned risk
+        that it loses the search."""
+        table, poses = self.surviving(obs)
+        ranked = self.ranked(obs, table, poses, actions, views)
+        if not ranked:
+            return None
+        if self.risk <= 0 or len(ranked) == 1:
+            return ranked[0][3]
+        visible_now = 0.0
+        if len(poses):
+            visible_now = float(_visible_shares(
+                table.index, table.depth, table.start, poses,
+                np.ascontiguousarray(obs.depth, np.float32).ravel(), self.depth_tol).mean())
+        x = push_features(obs, table, poses, views, ranked, visible_now, top=self.risk_top)
+        lost = self.risk_model.predict(x)
+        score = x[:, 0] - self.risk * lost
+        return ranked[int(np.argmax(score))][3]
 
 
 @register("reveal")

@@ -1,0 +1,193 @@
+"""Training data for REVEAL's risk model: pushes labelled lost or not by the oracle.
+
+Each FOSS scene is searched with ``reveal`` ranking by value alone (``risk=0``). At every step
+where the oracle (which sees the true scene, :func:`laxray.oracle.plan`) still finds a way to
+reveal the target, the ``top`` pushes of highest value are each tried in FOSS; a push is
+*lost* when after it the target is neither revealed nor revealable by the oracle within
+``depth`` pushes. Each tried push gives one row of :data:`laxray.policy.risk.FEATURES`
+(computed from the observation only, as the policy computes them) and its label; the search
+then goes on with the push of highest value. Reading the scene is what makes these labels; the
+policy that uses the fitted model never does.
+"""
+
+from __future__ import annotations
+
+import shlex
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..bench import scene_seed
+from ..oracle import plan
+from ..perception.belief import ExactPerception
+from ..policy.actions import body_views
+from ..policy.reveal import Reveal, _visible_shares
+from ..policy.risk import FEATURES, RiskModel, auc, fit_risk, push_features
+from ..render import render, visible_fraction
+from ..sim import generate_scene
+from ..sim.physics import push
+
+#: The default training scenes: root seeds none of the benchmark, design or check runs use.
+DEFAULT_SEEDS = (100, 101, 102, 103, 104, 105)
+DEFAULT_COUNTS = (4, 6, 8)
+
+
+@dataclass(frozen=True)
+class RiskSpec:
+    """What ``laxray train-risk`` labels.
+
+    Attributes
+    ----------
+    seeds : tuple of int
+        Root seeds (scene ``i`` with ``n`` occluders is :func:`laxray.bench.scene_seed`).
+    counts : tuple of int
+        Occluder counts.
+    scenes : int
+        Scenes per seed and count.
+    top : int
+        Pushes tried per step.
+    depth, budget : int
+        The oracle's longest sequence and its simulated pushes.
+    max_steps : int
+        Push budget of each search.
+    success : float
+        Visible fraction that counts as revealed.
+    """
+
+    seeds: tuple[int, ...] = DEFAULT_SEEDS
+    counts: tuple[int, ...] = DEFAULT_COUNTS
+    scenes: int = 150
+    top: int = 6
+    depth: int = 3
+    budget: int = 3000
+    max_steps: int = 10
+    success: float = 0.9
+
+    def __post_init__(self) -> None:
+        if not self.seeds or not self.counts:
+            raise ValueError("need at least one seed and one occluder count")
+        for c in self.counts:
+            if not 1 <= c <= 30:
+                raise ValueError(f"occluder counts must be 1 to 30, got {c}")
+        for name in ("scenes", "top", "depth", "budget", "max_steps"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not 0.0 < self.success <= 1.0:
+            raise ValueError(f"success must be in (0, 1], got {self.success}")
+
+    def jobs(self) -> list[tuple[int, int, int]]:
+        """``(seed, count, index)`` of every scene."""
+        return [(s, c, i) for s in self.seeds for c in self.counts for i in range(self.scenes)]
+
+
+def _alive(scene, spec: RiskSpec) -> bool:
+    return (visible_fraction(scene) >= spec.success
+            or plan(scene, spec.success, max_depth=spec.depth, budget=spec.budget) is not None)
+
+
+def label_scene(job: tuple[int, int, int], spec: RiskSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Feature rows and lost labels of one scene's search (see the module's docstring)."""
+    seed, count, index = job
+    scene = generate_scene(count, scene_seed(seed, count, index))
+    policy = Reveal(risk=0.0)
+    policy.reset(ExactPerception())
+    rows, lost = [], []
+    for _ in range(spec.max_steps):
+        obs = render(scene).without_truth()
+        views = body_views(obs)
+        policy._learn(views)
+        actions = [a for a in policy.options(obs, views) if not policy._is_blocked(a)]
+        if not actions:
+            break
+        table, poses = policy.surviving(obs)
+        ranked = policy.ranked(obs, table, poses, actions, views)
+        if not ranked:
+            break
+        if _alive(scene, spec):
+            visible_now = 0.0
+            if len(poses):
+                visible_now = float(_visible_shares(
+                    table.index, table.depth, table.start, poses,
+                    np.ascontiguousarray(obs.depth, np.float32).ravel(),
+                    policy.depth_tol).mean())
+            x = push_features(obs, table, poses, views, ranked, visible_now, top=spec.top)
+            for row, (_, _, _, a) in zip(x, ranked, strict=False):
+                after, _ = push(scene, None, a.direction, a.distance, start=a.start)
+                rows.append(row)
+                lost.append(not _alive(after, spec))
+        choice = ranked[0][3]
+        v = next(v for v in views if v.label == choice.label)
+        policy._last = (choice, v.x_min, v.x_max)
+        scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
+        if visible_fraction(scene) >= spec.success:
+            break
+    x = np.asarray(rows, float).reshape(len(rows), len(FEATURES))
+    return x, np.asarray(lost, bool)
+
+
+def _label(args: tuple[tuple[int, int, int], RiskSpec]) -> tuple[np.ndarray, np.ndarray]:
+    return label_scene(*args)
+
+
+def risk_data(spec: RiskSpec, workers: int = 1,
+              progress: Callable[[int], None] | None = None,
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows, lost labels and the root seed of each row, over every scene of ``spec``.
+
+    ``progress(n)`` is called with the number of scenes just finished.
+    """
+    jobs = spec.jobs()
+    xs, ys, seeds = [], [], []
+
+    def add(job, res):
+        x, y = res
+        xs.append(x)
+        ys.append(y)
+        seeds.append(np.full(len(y), job[0]))
+        if progress is not None:
+            progress(1)
+
+    if workers <= 1:
+        for job in jobs:
+            add(job, label_scene(job, spec))
+    else:
+        with ProcessPoolExecutor(workers) as ex:
+            for job, res in zip(jobs, ex.map(_label, [(j, spec) for j in jobs], chunksize=2),
+                                strict=True):
+                add(job, res)
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(seeds)
+
+
+def held_out_auc(x: np.ndarray, lost: np.ndarray, groups: np.ndarray, l2: float = 1.0) -> float:
+    """AUC of models fitted without each group, scored on that group (pooled)."""
+    score = np.zeros(len(lost))
+    for g in np.unique(groups):
+        out = groups == g
+        if not (~out).any() or lost[~out].min() == lost[~out].max():
+            return float("nan")
+        score[out] = fit_risk(x[~out], lost[~out], l2).predict(x[out])
+    return auc(lost, score)
+
+
+def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
+               progress: Callable[[int], None] | None = None,
+               command: Sequence[str] | None = None) -> RiskModel:
+    """Label ``spec``'s scenes and fit the risk model on all of them.
+
+    The model's ``meta`` records the spec, the row counts and the AUC of leave-one-seed-out
+    fits (``nan`` with a single seed).
+    """
+    x, lost, seeds = risk_data(spec, workers, progress)
+    if len(lost) == 0 or lost.min() == lost.max():
+        raise ValueError(f"the {len(lost)} pushes labelled are all "
+                         f"{'lost' if lost.all() else 'not lost'}: use more scenes")
+    held = held_out_auc(x, lost, seeds, l2) if len(np.unique(seeds)) > 1 else float("nan")
+    meta = {"spec": {k: (list(v) if isinstance(v, tuple) else v)
+                     for k, v in spec.__dict__.items()},
+            "rows": int(len(lost)), "lost": int(lost.sum()), "l2": l2,
+            "held_out_auc": None if np.isnan(held) else round(held, 4)}
+    if command is not None:
+        meta["command"] = shlex.join(command)
+    return fit_risk(x, lost, l2, meta=meta)

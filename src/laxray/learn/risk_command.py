@@ -1,0 +1,92 @@
+"""The ``laxray train-risk`` command (registered by :mod:`laxray.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+DEFAULT_OUT = "risk.json"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``train-risk`` to the ``laxray`` subcommands."""
+    from ..cli import _grid_count as _positive_int
+    from ..cli import _seed
+    from .risk import DEFAULT_COUNTS, DEFAULT_SEEDS, RiskSpec
+
+    d = RiskSpec()
+    p = sub.add_parser(
+        "train-risk", help="fit reveal's risk model on oracle-labelled FOSS searches",
+        description="Search FOSS scenes with reveal (ranking by value alone); at every step "
+                    "try its TOP best pushes in the simulator and label each lost when the "
+                    "oracle, which sees the scene, then finds no way to reveal the target "
+                    "within DEPTH pushes. Fits a logistic regression from what the robot sees "
+                    "of each push to that label, prints its leave-one-seed-out AUC and writes "
+                    "it as JSON, for reveal's risk_model argument. The "
+                    "defaults make the shipped model.")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.json",
+                   help=f"model file to write (default {DEFAULT_OUT})")
+    p.add_argument("--seeds", type=_seed, nargs="+", default=list(DEFAULT_SEEDS), metavar="S",
+                   help="root seeds of the scenes (default: "
+                        f"{' '.join(map(str, DEFAULT_SEEDS))})")
+    p.add_argument("--counts", type=_positive_int, nargs="+", default=list(DEFAULT_COUNTS),
+                   metavar="N", help="occluder counts (default: "
+                                     f"{' '.join(map(str, DEFAULT_COUNTS))})")
+    p.add_argument("--scenes", type=_positive_int, default=d.scenes, metavar="N",
+                   help="scenes per seed and count (default %(default)s)")
+    p.add_argument("--top", type=_positive_int, default=d.top, metavar="N",
+                   help="pushes tried per step (default %(default)s)")
+    p.add_argument("--depth", type=_positive_int, default=d.depth, metavar="N",
+                   help="the oracle's longest sequence (default %(default)s)")
+    p.add_argument("--l2", type=float, default=1.0, help="weight penalty (default 1)")
+    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                   help="worker processes (default: all cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train_risk)
+    return p
+
+
+def cmd_train_risk(args: argparse.Namespace) -> int:
+    """Label, fit, write, and say how well the model ranks held-out pushes."""
+    import os
+
+    from ..cli import CLIError
+    from .risk import RiskSpec, train_risk
+
+    out = Path(args.out)
+    if out.is_dir():
+        raise CLIError(f"--out {out} is a folder; give a file name such as {out / 'risk.json'}")
+    if not out.parent.is_dir():
+        raise CLIError(f"--out {out}: folder {out.parent} does not exist")
+    if not (math.isfinite(args.l2) and args.l2 >= 0):
+        raise CLIError(f"--l2 must be a number >= 0, got {args.l2}")
+    try:
+        spec = RiskSpec(tuple(args.seeds), tuple(args.counts), args.scenes, args.top,
+                        args.depth)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(spec.jobs()), unit="scene", desc="train-risk", dynamic_ncols=True)
+    command = (["laxray", *sys.argv[1:]] if sys.argv[1:2] == ["train-risk"]
+               else ["laxray", "train-risk"])
+    try:
+        model = train_risk(spec, workers=args.workers or os.cpu_count() or 1, l2=args.l2,
+                           progress=bar.update if bar else None, command=command)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    model.save(out)
+    m = model.meta
+    held = m["held_out_auc"]
+    print(f"wrote {out}: {m['rows']} pushes labelled ({m['lost']} lost) from "
+          f"{len(spec.jobs())} scenes; held-out AUC "
+          f"{'n/a (one seed)' if held is None else f'{held:.3f}'}")
+    print(f"use it: Reveal(risk_model={str(out)!r}) (laxray.policy.reveal)")
+    return 0

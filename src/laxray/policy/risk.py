@@ -1,0 +1,253 @@
+"""A learned chance that a push loses the search, from what the robot sees.
+
+Most of REVEAL's failures are decided by one push (``benchmarks/reveal_failures.py``): the
+push runs a body into the hidden target or jams it against a wall, and from then on no push
+reveals the target. The predicted image cannot show that (it assumes nothing stands behind a
+pushed body), but the observation carries hints: how much of the surviving pose set the push
+sweeps through, how close to a wall it leaves the bodies, how much of the target is already in
+view. :class:`RiskModel` is a logistic regression from those hints (:data:`FEATURES`) to the
+probability that the search is *lost* after the push, i.e. that no sequence of a few pushes
+reveals the target any more. It is trained on FOSS episodes labelled by the oracle, which sees
+the true scene (:mod:`laxray.learn.risk`, ``laxray train-risk``); using it reads only the
+observation. The shipped model is ``weights/risk.json`` next to this module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import rankdata
+
+from ..observation import Observation
+from ..perception.occupancy import PoseTable
+from .actions import Action, BodyView
+from .sweeps import _collisions, guessed_sweep, push_sweep
+
+#: What :func:`push_features` computes for each push, in column order.
+FEATURES = (
+    "value",       # the lookahead value of the push (REVEAL's score)
+    "reveal",      # R: share of surviving poses it reveals
+    "soft",        # expected visible share of the surviving poses after it
+    "value_gap",   # best value among the pushes minus this one's
+    "reveal_gap",  # best R among the pushes minus this one's
+    "hit_seen",    # share of surviving poses the blade or the seen points of the bodies sweep
+    "hit_guess",   # share the bodies sweep when each is as deep as it is wide (and not already)
+    "wall_gap",    # room left between the pushed bodies and the wall they move towards, m
+    "distance",    # blade travel, m
+    "group",       # bodies carried along
+    "shallow",     # 1 when the blade goes in less deep than half the body's width
+    "log_poses",   # log(1 + surviving poses)
+    "visible_now",  # expected visible share of the surviving poses before the push
+    "y_front",     # depth of the pushed body's nearest seen point, m
+    "width",       # its seen width, m
+    "bodies",      # visible bodies
+)
+
+
+def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
+                  views: list[BodyView], ranked: list[tuple[float, float, float, Action]],
+                  visible_now: float, top: int | None = None) -> np.ndarray:
+    """The :data:`FEATURES` of each push of ``ranked``.
+
+    Parameters
+    ----------
+    obs : Observation
+        The current view.
+    table : PoseTable
+        The pose table of ``obs``.
+    poses : numpy.ndarray
+        Indices of the surviving poses.
+    views : list of BodyView
+        The visible bodies of ``obs``.
+    ranked : list of tuple
+        ``(value, R, soft, action)`` per push, best first: every push considered, so that the
+        gaps to the best are right.
+    visible_now : float
+        Expected visible share of the surviving poses in ``obs``.
+    top : int, optional
+        Compute the features of the first ``top`` pushes only (default: all).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, len(FEATURES))`` for the first ``n`` pushes of ``ranked``.
+    """
+    by = {v.label: v for v in views}
+    hw = obs.shelf.width / 2
+    hx, hy = obs.target_size[0] / 2, obs.target_size[1] / 2
+    best_v = max(r[0] for r in ranked)
+    best_r = max(r[1] for r in ranked)
+    rows = []
+    for v, r, soft, a in ranked[:top]:
+        hit_seen = hit_guess = 0.0
+        if len(poses):
+            hit_seen = float(_collisions(table.poses, poses, hx, hy,
+                                         push_sweep(obs, a, by)).mean())
+            moving = _collisions(table.poses, poses, hx, hy, guessed_sweep(obs, a, by))
+            standing = _collisions(table.poses, poses, hx, hy,
+                                   guessed_sweep(obs, a, by, moved=False))
+            hit_guess = float((moving & ~standing).mean())
+        members = [a.label, *a.group]
+        shifts = ([a.sign * abs(s) for s in a.shifts] if a.shifts
+                  else [a.body_shift] * len(members))
+        gaps = [hw - (by[m].x_max + d) if a.direction == "right" else by[m].x_min + d + hw
+                for m, d in zip(members, shifts, strict=True) if m in by]
+        body = by[a.label]
+        shallow = float(a.start[1] - body.y_front < 0.35 * max(body.width, 0.02))
+        rows.append([v, r, soft, best_v - v, best_r - r, hit_seen, hit_guess,
+                     min(gaps) if gaps else hw, a.distance, len(a.group), shallow,
+                     math.log1p(len(poses)), visible_now, body.y_front, body.width,
+                     len(views)])
+    return np.asarray(rows, dtype=float).reshape(len(rows), len(FEATURES))
+
+
+@dataclass(frozen=True)
+class RiskModel:
+    """Logistic regression from :data:`FEATURES` to the chance that a push loses the search.
+
+    Attributes
+    ----------
+    mean, scale : numpy.ndarray
+        Standardisation of each feature.
+    coef : numpy.ndarray
+        Weight of each standardised feature.
+    intercept : float
+    features : tuple of str
+        Column names (must be :data:`FEATURES` to be used by the policy).
+    meta : dict
+        How it was made (the training command, data sizes, held-out AUC).
+    """
+
+    mean: np.ndarray
+    scale: np.ndarray
+    coef: np.ndarray
+    intercept: float
+    features: tuple[str, ...] = FEATURES
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = len(self.features)
+        for name in ("mean", "scale", "coef"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != (n,) or not np.isfinite(arr).all():
+                raise ValueError(f"risk model {name} must hold {n} finite numbers, "
+                                 f"got shape {arr.shape}")
+            object.__setattr__(self, name, arr)
+        if (self.scale <= 0).any():
+            raise ValueError("risk model scales must be positive")
+        if not math.isfinite(self.intercept):
+            raise ValueError("risk model intercept must be finite")
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """Chance that each row's push loses the search."""
+        z = self.intercept + ((np.asarray(x, float) - self.mean) / self.scale) @ self.coef
+        return 1.0 / (1.0 + np.exp(-np.clip(z, -50, 50)))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly form."""
+        return {"features": list(self.features), "mean": self.mean.tolist(),
+                "scale": self.scale.tolist(), "coef": self.coef.tolist(),
+                "intercept": float(self.intercept), "meta": self.meta}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RiskModel:
+        """Inverse of :meth:`to_dict`."""
+        try:
+            return cls(np.asarray(d["mean"], float), np.asarray(d["scale"], float),
+                       np.asarray(d["coef"], float), float(d["intercept"]),
+                       tuple(d["features"]), dict(d.get("meta", {})))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"not a risk model: {exc}") from None
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model as JSON (atomically: a partial file is never left)."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".part")
+        tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike | None = None) -> RiskModel:
+        """Read a model written by :meth:`save` (default: the shipped one)."""
+        if path is None:
+            return shipped_risk_model()
+        try:
+            d = json.loads(Path(path).read_text())
+        except FileNotFoundError:
+            raise FileNotFoundError(f"risk model {path} does not exist") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"risk model {path} is not JSON: {exc}") from None
+        model = cls.from_dict(d)
+        if model.features != FEATURES:
+            raise ValueError(f"risk model {path} has features {list(model.features)}, "
+                             f"this version needs {list(FEATURES)}")
+        return model
+
+
+#: The shipped model (made by ``laxray train-risk`` with its defaults).
+SHIPPED_RISK = Path(__file__).with_name("weights") / "risk.json"
+
+
+@lru_cache(maxsize=1)
+def shipped_risk_model() -> RiskModel:
+    """The model shipped with the package."""
+    return RiskModel.load(SHIPPED_RISK)
+
+
+def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int = 50,
+             meta: dict[str, Any] | None = None) -> RiskModel:
+    """Fit a :class:`RiskModel` by Newton's method on the L2-penalised log-likelihood.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        ``(n, len(FEATURES))`` feature rows.
+    lost : numpy.ndarray
+        1 where the push lost the search, else 0.
+    l2 : float
+        Penalty on the standardised weights (not the intercept).
+    iterations : int
+        Newton steps.
+    meta : dict, optional
+        Stored with the model.
+    """
+    x = np.asarray(x, float)
+    y = np.asarray(lost, float).ravel()
+    if x.ndim != 2 or x.shape[1] != len(FEATURES) or len(y) != len(x):
+        raise ValueError(f"need rows of {len(FEATURES)} features and one label each, "
+                         f"got {x.shape} and {y.shape}")
+    if len(y) == 0 or y.min() == y.max():
+        raise ValueError("need both lost and not-lost pushes to fit a risk model")
+    mean, scale = x.mean(0), x.std(0)
+    scale = np.where(scale > 1e-9, scale, 1.0)
+    z = np.c_[np.ones(len(x)), (x - mean) / scale]
+    w = np.zeros(z.shape[1])
+    ridge = l2 * np.diag(np.r_[0.0, np.ones(len(w) - 1)])
+    for _ in range(iterations):
+        p = 1.0 / (1.0 + np.exp(-np.clip(z @ w, -50, 50)))
+        grad = z.T @ (p - y) + ridge @ w
+        hess = (z * (p * (1 - p))[:, None]).T @ z + ridge
+        step = np.linalg.solve(hess, grad)
+        w -= step
+        if np.abs(step).max() < 1e-10:
+            break
+    return RiskModel(mean, scale, w[1:], float(w[0]), FEATURES, dict(meta or {}))
+
+
+def auc(lost: np.ndarray, score: np.ndarray) -> float:
+    """Area under the ROC curve of ``score`` for ``lost`` (ties counted half)."""
+    y = np.asarray(lost, bool).ravel()
+    s = np.asarray(score, float).ravel()
+    n1, n0 = int(y.sum()), int((~y).sum())
+    if n1 == 0 or n0 == 0:
+        return float("nan")
+    ranks = rankdata(s)
+    return float((ranks[y].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))

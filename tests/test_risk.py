@@ -1,0 +1,234 @@
+"""REVEAL's learned risk: features, the logistic model, its training data and command."""
+
+from __future__ import annotations
+
+import json
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from laxray import generate_scene, render
+from laxray.cli import main
+from laxray.learn.risk import RiskSpec, label_scene
+from laxray.perception.belief import ExactPerception
+from laxray.policy.actions import body_views
+from laxray.policy.reveal import Reveal
+from laxray.policy.risk import (
+    FEATURES,
+    SHIPPED_RISK,
+    RiskModel,
+    auc,
+    fit_risk,
+    push_features,
+    shipped_risk_model,
+)
+from laxray.policy.sweeps import guessed_sweep
+
+N = len(FEATURES)
+
+
+def state(count: int = 6, seed: int = 3):
+    """A policy, an observation and REVEAL's ranking of its pushes."""
+    scene = generate_scene(count, seed)
+    obs = render(scene).without_truth()
+    pol = Reveal(risk=0.0)
+    pol.reset(ExactPerception())
+    views = body_views(obs)
+    actions = pol.options(obs, views)
+    table, poses = pol.surviving(obs)
+    return pol, obs, views, actions, table, poses, pol.ranked(obs, table, poses, actions, views)
+
+
+def test_features_of_the_ranked_pushes():
+    pol, obs, views, actions, table, poses, ranked = state()
+    assert len(ranked) > 4
+    x = push_features(obs, table, poses, views, ranked, 0.0, top=4)
+    assert x.shape == (4, N) and np.isfinite(x).all()
+    col = {n: x[:, i] for i, n in enumerate(FEATURES)}
+    assert np.allclose(col["value"], [r[0] for r in ranked[:4]])
+    assert np.all(np.diff(col["value"]) <= 1e-12)  # best first
+    assert col["value_gap"][0] == 0 and (col["value_gap"] >= 0).all()
+    assert (col["reveal_gap"] >= 0).all()
+    for name in ("hit_seen", "hit_guess", "reveal", "soft"):
+        assert ((col[name] >= 0) & (col[name] <= 1)).all(), name
+    assert (col["bodies"] == len(views)).all()
+    assert ((col["wall_gap"] > -0.05) & (col["wall_gap"] <= obs.shelf.width)).all()
+
+
+def test_guessed_sweep_covers_the_body_and_its_move():
+    _, obs, views, actions, *_ = state()
+    by = {v.label: v for v in views}
+    a = next(a for a in actions if not a.group)
+    v = by[a.label]
+    still = guessed_sweep(obs, a, by, moved=False)
+    moving = guessed_sweep(obs, a, by)
+    assert still[:, 1].min() == pytest.approx(v.x_min) and still[:, 2].max() == pytest.approx(
+        v.x_max)
+    assert still[:, 0].min() == pytest.approx(v.y_front)
+    assert still[:, 0].max() <= v.y_front + max(v.width, 0.02)
+    span = moving[:, 2] - moving[:, 1]
+    assert np.allclose(span, (v.x_max - v.x_min) + abs(a.body_shift))
+
+
+def test_fit_ranks_a_learnable_label():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(2000, N))
+    logit = 2.0 * x[:, 6] - 1.5 * x[:, 7] - 2.0
+    y = rng.random(2000) < 1 / (1 + np.exp(-logit))
+    m = fit_risk(x, y)
+    assert auc(y, m.predict(x)) > 0.8
+    i6, i7 = FEATURES.index("hit_guess"), FEATURES.index("wall_gap")
+    assert m.coef[i6] > 0.5 and m.coef[i7] < -0.5
+    assert np.abs(np.delete(m.coef, [i6, i7])).max() < 0.3
+
+
+def test_fit_refuses_bad_data():
+    x = np.zeros((10, N))
+    with pytest.raises(ValueError, match="both lost and not-lost"):
+        fit_risk(x, np.zeros(10))
+    with pytest.raises(ValueError, match=f"rows of {N} features"):
+        fit_risk(np.zeros((10, 3)), np.r_[np.zeros(5), np.ones(5)])
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.tuples(st.booleans(), st.integers(0, 5)), min_size=2, max_size=40))
+def test_auc_is_the_share_of_ordered_pairs(pairs):
+    y = np.array([p[0] for p in pairs])
+    s = np.array([p[1] for p in pairs], float)
+    pos, neg = s[y], s[~y]
+    if len(pos) == 0 or len(neg) == 0:
+        assert np.isnan(auc(y, s))
+        return
+    brute = np.mean([1.0 if a > b else 0.5 if a == b else 0.0 for a, b in product(pos, neg)])
+    assert auc(y, s) == pytest.approx(brute)
+
+
+finite = arrays(np.float64, N, elements=st.floats(-1e3, 1e3))
+
+
+@settings(max_examples=25, deadline=None)
+@given(finite, arrays(np.float64, N, elements=st.floats(1e-3, 1e3)), finite,
+       st.floats(-10, 10))
+def test_model_round_trips_through_json(tmp_path_factory, mean, scale, coef, intercept):
+    m = RiskModel(mean, scale, coef, intercept, meta={"rows": 3})
+    path = m.save(tmp_path_factory.mktemp("risk") / "m.json")
+    back = RiskModel.load(path)
+    for name in ("mean", "scale", "coef"):
+        assert np.array_equal(getattr(back, name), getattr(m, name))
+    assert back.intercept == m.intercept and back.meta == {"rows": 3}
+    x = np.zeros((2, N))
+    assert np.array_equal(back.predict(x), m.predict(x))
+
+
+def test_load_names_what_is_wrong(tmp_path: Path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        RiskModel.load(tmp_path / "none.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    with pytest.raises(ValueError, match="not JSON"):
+        RiskModel.load(bad)
+    d = shipped_risk_model().to_dict()
+    d["features"] = d["features"][:-1]
+    d["mean"], d["scale"], d["coef"] = d["mean"][:-1], d["scale"][:-1], d["coef"][:-1]
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(d))
+    with pytest.raises(ValueError, match="this version needs"):
+        RiskModel.load(old)
+    d = shipped_risk_model().to_dict()
+    del d["coef"]
+    with pytest.raises(ValueError, match="not a risk model"):
+        RiskModel.from_dict(d)
+    with pytest.raises(ValueError, match="scales must be positive"):
+        RiskModel(np.zeros(N), np.zeros(N), np.zeros(N), 0.0)
+
+
+def test_the_shipped_model_says_how_it_was_made():
+    m = RiskModel.load(SHIPPED_RISK)
+    assert m.features == FEATURES
+    assert m.meta["command"].startswith("laxray train-risk")
+    assert m.meta["rows"] > 1000 and 0 < m.meta["lost"] < m.meta["rows"]
+    assert 0.5 < m.meta["held_out_auc"] <= 1.0
+
+
+def test_risk_reranks_reveals_best_pushes():
+    pol, obs, views, actions, table, poses, ranked = state()
+    assert len({round(r[0], 9) for r in ranked[:6]}) > 1
+    plain = Reveal(risk=0.0)
+    plain.reset(ExactPerception())
+    assert plain.choose(obs, None, actions, views) == ranked[0][3]
+    # a model that calls the most valuable push the riskiest: a large weight takes another
+    i = FEATURES.index("value")
+    coef = np.zeros(N)
+    coef[i] = 50.0
+    m = RiskModel(np.zeros(N), np.ones(N), coef, -25.0)
+    wary = Reveal(risk=10.0, risk_model=m)
+    wary.reset(ExactPerception())
+    chosen = wary.choose(obs, None, actions, views)
+    assert chosen in [r[3] for r in ranked[:6]] and chosen != ranked[0][3]
+    # and a model that sees no risk leaves the choice alone
+    calm = Reveal(risk=10.0, risk_model=RiskModel(np.zeros(N), np.ones(N), np.zeros(N), -60.0))
+    calm.reset(ExactPerception())
+    assert calm.choose(obs, None, actions, views) == ranked[0][3]
+
+
+def test_reveal_checks_its_risk_arguments(tmp_path: Path):
+    with pytest.raises(ValueError, match="risk must be >= 0"):
+        Reveal(risk=-1)
+    with pytest.raises(ValueError, match="risk_top"):
+        Reveal(risk_top=0)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        Reveal(risk_model=tmp_path / "missing.json")
+    assert Reveal().risk_model is shipped_risk_model()
+
+
+def test_label_scene_rows_and_labels():
+    spec = RiskSpec(seeds=(100,), counts=(6,), scenes=1, top=3)
+    x, lost = label_scene((100, 6, 0), spec)
+    assert x.shape[1] == N and len(x) == len(lost) > 0 and lost.dtype == bool
+    x2, lost2 = label_scene((100, 6, 0), spec)
+    assert np.array_equal(x, x2) and np.array_equal(lost, lost2)
+
+
+def test_spec_refuses_bad_values():
+    with pytest.raises(ValueError, match="scenes must be at least 1"):
+        RiskSpec(scenes=0)
+    with pytest.raises(ValueError, match="occluder counts"):
+        RiskSpec(counts=(0,))
+
+
+def test_train_risk_command_writes_a_usable_model(tmp_path: Path, capsys):
+    out = tmp_path / "risk.json"
+    code = main(["train-risk", "--seeds", "100", "--counts", "6", "--scenes", "4",
+                 "--out", str(out), "--workers", "1", "--no-progress"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert f"wrote {out}" in text and "lost" in text
+    m = RiskModel.load(out)
+    assert m.meta["rows"] > 0 and m.meta["command"].startswith("laxray train-risk")
+    assert not list(tmp_path.glob("*.part"))
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--out", "{tmp}"], "is a folder"),
+    (["--out", "{tmp}/no/such/risk.json"], "does not exist"),
+    (["--scenes", "0"], "positive integer"),
+    (["--l2", "-1"], "--l2 must be"),
+])
+def test_train_risk_command_errors(tmp_path: Path, capsys, argv, fragment):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    code = main(["train-risk", "--no-progress", *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and fragment in err and "Traceback" not in err
+
+
+def test_train_risk_command_says_when_no_push_was_lost(tmp_path: Path, capsys):
+    code = main(["train-risk", "--seeds", "100", "--counts", "2", "--scenes", "1",
+                 "--out", str(tmp_path / "r.json"), "--workers", "1", "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and "use more scenes" in err
+    assert not (tmp_path / "r.json").exists()
