@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.stats import rankdata
 
 from ..observation import Observation
 from ..perception.occupancy import PoseTable
@@ -108,7 +107,7 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
     return np.asarray(rows, dtype=float).reshape(len(rows), len(FEATURES))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RiskModel:
     """Logistic regression from :data:`FEATURES` to the chance that a push loses the search.
 
@@ -249,5 +248,13 @@ def auc(lost: np.ndarray, score: np.ndarray) -> float:
     n1, n0 = int(y.sum()), int((~y).sum())
     if n1 == 0 or n0 == 0:
         return float("nan")
-    ranks = rankdata(s)
+    order = np.argsort(s, kind="mergesort")
+    sorted_s = s[order]
+    # average 1-based rank over each run of equal scores
+    first = np.r_[True, sorted_s[1:] != sorted_s[:-1]]
+    run = np.cumsum(first) - 1
+    starts = np.flatnonzero(first)
+    ends = np.r_[starts[1:], len(s)]
+    ranks = np.empty(len(s))
+    ranks[order] = ((starts + ends + 1) / 2.0)[run]
     return float((ranks[y].sum() - n1 * (n1 + 1) / 2) / (n1 * n0))
