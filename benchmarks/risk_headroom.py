@@ -1,0 +1,133 @@
+"""How much a perfect risk model could add to REVEAL: its failures, searched again with the
+oracle vetting each push.
+
+Run from the repository root::
+
+    python benchmarks/risk_headroom.py                          # root seed 0: ~5 min
+    python benchmarks/risk_headroom.py --seed 7 --counts 6 8 --scenes 100
+
+Every scene of the benchmark's protocol (root seed ``--seed``, ``--counts`` occluders,
+``--scenes`` per count, success at 90 % visible within 10 pushes, exact perception) is searched
+with ``reveal``. Each failure is then searched again with REVEAL's own ranking (value less the
+learned risk), except that at every step where the oracle (:func:`laxray.oracle.plan`, which
+sees the true scene, at most ``--depth`` pushes) still finds a way, the first of the ``--top``
+best-ranked pushes after which the oracle still finds one is taken: what a risk model that
+never misjudged a lost push would choose among the pushes REVEAL considers. The count of
+failures that this turns into successes bounds what a better risk model could gain.
+
+This is an analysis, not a policy: it reads the true scene, which no policy does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+from speed_search import machine
+from tqdm import tqdm
+
+from laxray.bench import scene_seed
+from laxray.oracle import plan
+from laxray.perception.belief import ExactPerception
+from laxray.policy.actions import body_views
+from laxray.policy.reveal import Reveal, _visible_shares
+from laxray.policy.risk import push_features
+from laxray.render import render, visible_fraction
+from laxray.search import search
+from laxray.sim import generate_scene
+from laxray.sim.physics import push
+
+
+def _ranked(policy: Reveal, obs, views, actions):
+    """REVEAL's pushes in the order of its final score (value less the risk), best first."""
+    table, poses = policy.surviving(obs)
+    ranked = policy.ranked(obs, table, poses, actions, views)
+    if len(ranked) < 2 or policy.risk <= 0:
+        return [r[3] for r in ranked]
+    visible = 0.0
+    if len(poses):
+        visible = float(_visible_shares(table.index, table.depth, table.start, poses,
+                                        np.ascontiguousarray(obs.depth, np.float32).ravel(),
+                                        policy.depth_tol).mean())
+    x = push_features(obs, table, poses, views, ranked, visible, top=policy.risk_top)
+    score = x[:, 0] - policy.risk * policy.risk_model.predict(x)
+    order = sorted(range(len(x)), key=lambda i: -score[i])  # stable: REVEAL's ties stand
+    return [ranked[i][3] for i in order] + [r[3] for r in ranked[len(x):]]
+
+
+def vetted(job: tuple[int, int, int, int, int, int]) -> dict | None:
+    """For a failure of ``reveal``: whether the oracle-vetted search succeeds."""
+    root, count, index, top, depth, budget = job
+    scene = generate_scene(count, scene_seed(root, count, index))
+    if search(scene, Reveal()).success:
+        return None
+
+    def alive(s) -> bool:
+        return visible_fraction(s) >= 0.9 or plan(s, max_depth=depth, budget=budget) is not None
+
+    policy = Reveal()
+    policy.reset(ExactPerception())
+    vetoes = 0
+    for step in range(10):
+        obs = render(scene).without_truth()
+        views = body_views(obs)
+        policy._learn(views)
+        actions = [a for a in policy.options(obs, views) if not policy._is_blocked(a)]
+        order = _ranked(policy, obs, views, actions) if actions else []
+        if not order:
+            return {"count": count, "index": index, "success": False, "vetoes": vetoes}
+        choice = order[0]
+        if alive(scene):
+            for k, a in enumerate(order[:top]):
+                after, _ = push(scene, None, a.direction, a.distance, start=a.start)
+                if alive(after):
+                    choice, vetoes = a, vetoes + (k > 0)
+                    break
+        v = next(v for v in views if v.label == choice.label)
+        policy._last = (choice, v.x_min, v.x_max)
+        scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
+        if visible_fraction(scene) >= 0.9:
+            return {"count": count, "index": index, "success": True, "vetoes": vetoes,
+                    "steps": step + 1}
+    return {"count": count, "index": index, "success": False, "vetoes": vetoes}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the analysis and print its summary."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", type=int, default=200, help="scenes per count (default 200)")
+    ap.add_argument("--seed", type=int, default=0, help="root seed (default 0, the benchmark's)")
+    ap.add_argument("--counts", type=int, nargs="+", default=[2, 4, 6, 8])
+    ap.add_argument("--top", type=int, default=6, help="pushes vetted per step (default 6)")
+    ap.add_argument("--depth", type=int, default=3, help="oracle's longest sequence (default 3)")
+    ap.add_argument("--budget", type=int, default=3000,
+                    help="oracle's simulated pushes per state (default 3000)")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    print(f"machine: {machine()}")
+    print(f"command: python {shlex.join(sys.argv)}")
+    jobs = [(args.seed, c, i, args.top, args.depth, args.budget) for c in args.counts
+            for i in range(args.scenes)]
+    t0 = time.perf_counter()
+    out = []
+    with ProcessPoolExecutor(args.workers) as ex:
+        for r in tqdm(ex.map(vetted, jobs, chunksize=2), total=len(jobs), unit="episode"):
+            if r is not None:
+                out.append(r)
+    print(f"{len(jobs)} episodes in {time.perf_counter() - t0:.0f} s; {len(out)} failures")
+    print()
+    print("| occluders | failures | found when the oracle vets the top pushes |")
+    print("|---|---|---|")
+    for c in args.counts:
+        f = [r for r in out if r["count"] == c]
+        print(f"| {c} | {len(f)} | {sum(r['success'] for r in f)} |")
+    print(f"| all | {len(out)} | {sum(r['success'] for r in out)} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
