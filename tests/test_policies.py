@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import box, cyl, make_scene
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from laxray import generate_scene, push, render
 from laxray.perception.belief import ExactPerception
 from laxray.policy import available, candidates, make_policy, predict
-from laxray.policy.actions import body_views
+from laxray.policy.actions import Action, body_views
 from laxray.policy.base import Policy
 from laxray.search import search
 
@@ -159,3 +159,14 @@ def test_failed_push_is_not_repeated():
     ep = search(s, "dar", max_steps=4)
     pushes = [(a["label"], a["direction"], round(a["start"][0], 2)) for a in ep.actions]
     assert len(pushes) == len(set(pushes)) or ep.success
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 30), st.sampled_from(["left", "right"]), st.floats(0.01, 0.3),
+       st.floats(-0.3, 0.3), st.floats(0.0, 0.6), st.floats(0.0, 0.02),
+       st.lists(st.integers(1, 30), max_size=3), st.booleans())
+def test_action_round_trips_through_its_dict(label, direction, distance, x, y, approach,
+                                             group, with_shifts):
+    shifts = tuple(0.1 + 0.01 * k for k in range(len(group) + 1)) if with_shifts else ()
+    a = Action(label, direction, distance, (x, y), approach, tuple(group), shifts)
+    assert Action.from_dict(a.to_dict()) == a

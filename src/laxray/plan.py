@@ -122,13 +122,6 @@ class PlanState:
                    meta["last"], meta["blocked"])
 
 
-def _action_from_dict(d: dict[str, Any]) -> Action:
-    return Action(int(d["label"]), d["direction"], float(d["distance"]),
-                  (float(d["start"][0]), float(d["start"][1])), float(d.get("approach", 0.0)),
-                  tuple(int(g) for g in d.get("group", ())),
-                  tuple(float(s) for s in d.get("shifts", ())))
-
-
 def _transform(m: np.ndarray, p: np.ndarray) -> list[float]:
     return [float(v) for v in m[:3, :3] @ p + m[:3, 3]]
 
@@ -274,7 +267,7 @@ def plan_step(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
     if state is not None:
         pol._blocked = [tuple(b) for b in state.blocked]  # the policy's memory of failed pushes
         if state.last is not None:
-            pol._last = (_action_from_dict(state.last["action"]), float(state.last["x_min"]),
+            pol._last = (Action.from_dict(state.last["action"]), float(state.last["x_min"]),
                          float(state.last["x_max"]))
     belief = perc.update(obs, None if state is None else state.belief)
     table = pose_table(camera, shelf, ts)

@@ -101,6 +101,14 @@ class Action:
             out["shifts"] = [float(v) for v in self.shifts]
         return out
 
+    @classmethod
+    def from_dict(cls, d: dict) -> Action:
+        """Inverse of :meth:`to_dict`."""
+        return cls(int(d["label"]), d["direction"], float(d["distance"]),
+                   (float(d["start"][0]), float(d["start"][1])), float(d.get("approach", 0.0)),
+                   tuple(int(g) for g in d.get("group", ())),
+                   tuple(float(v) for v in d.get("shifts", ())))
+
 
 @dataclass(frozen=True, eq=False)
 class BodyView:
