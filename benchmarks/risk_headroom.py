@@ -26,7 +26,6 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
 from speed_search import machine
 from tqdm import tqdm
 
@@ -34,29 +33,11 @@ from laxray.bench import scene_seed
 from laxray.oracle import plan
 from laxray.perception.belief import ExactPerception
 from laxray.policy.actions import body_views
-from laxray.policy.reveal import Reveal, _visible_shares
-from laxray.policy.risk import push_features
+from laxray.policy.reveal import Reveal
 from laxray.render import render, visible_fraction
 from laxray.search import search
 from laxray.sim import generate_scene
 from laxray.sim.physics import push
-
-
-def _ranked(policy: Reveal, obs, views, actions):
-    """REVEAL's pushes in the order of its final score (value less the risk), best first."""
-    table, poses = policy.surviving(obs)
-    ranked = policy.ranked(obs, table, poses, actions, views)
-    if len(ranked) < 2 or policy.risk <= 0:
-        return [r[3] for r in ranked]
-    visible = 0.0
-    if len(poses):
-        visible = float(_visible_shares(table.index, table.depth, table.start, poses,
-                                        np.ascontiguousarray(obs.depth, np.float32).ravel(),
-                                        policy.depth_tol).mean())
-    x = push_features(obs, table, poses, views, ranked, visible, top=policy.risk_top)
-    score = x[:, 0] - policy.risk * policy.risk_model.predict(x)
-    order = sorted(range(len(x)), key=lambda i: -score[i])  # stable: REVEAL's ties stand
-    return [ranked[i][3] for i in order] + [r[3] for r in ranked[len(x):]]
 
 
 def vetted(job: tuple[int, int, int, int, int, int]) -> dict | None:
@@ -77,7 +58,7 @@ def vetted(job: tuple[int, int, int, int, int, int]) -> dict | None:
         views = body_views(obs)
         policy._learn(views)
         actions = [a for a in policy.options(obs, views) if not policy._is_blocked(a)]
-        order = _ranked(policy, obs, views, actions) if actions else []
+        order = policy.order(obs, *policy.surviving(obs), actions, views) if actions else []
         if not order:
             return {"count": count, "index": index, "success": False, "vetoes": vetoes}
         choice = order[0]

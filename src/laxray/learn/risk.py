@@ -23,8 +23,8 @@ from ..bench import scene_seed
 from ..oracle import plan
 from ..perception.belief import ExactPerception
 from ..policy.actions import body_views
-from ..policy.reveal import Reveal, _visible_shares
-from ..policy.risk import FEATURES, RiskModel, auc, fit_risk, push_features
+from ..policy.reveal import Reveal
+from ..policy.risk import FEATURES, RiskModel, auc, fit_risk
 from ..render import render, visible_fraction
 from ..sim import generate_scene
 from ..sim.physics import push
@@ -106,13 +106,7 @@ def label_scene(job: tuple[int, int, int], spec: RiskSpec) -> tuple[np.ndarray, 
         if not ranked:
             break
         if _alive(scene, spec):
-            visible_now = 0.0
-            if len(poses):
-                visible_now = float(_visible_shares(
-                    table.index, table.depth, table.start, poses,
-                    np.ascontiguousarray(obs.depth, np.float32).ravel(),
-                    policy.depth_tol).mean())
-            x = push_features(obs, table, poses, views, ranked, visible_now, top=spec.top)
+            x = policy.risk_features(obs, table, poses, views, ranked, top=spec.top)
             for row, (_, _, _, a) in zip(x, ranked, strict=False):
                 after, _ = push(scene, None, a.direction, a.distance, start=a.start)
                 rows.append(row)

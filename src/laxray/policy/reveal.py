@@ -261,25 +261,38 @@ class Reveal(Policy):
         out.sort(key=lambda t: t[:3], reverse=True)
         return out
 
-    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
-               views: list[BodyView]) -> Action | None:
-        """The first push of the plan most likely to reveal the target, less the learned risk
-        that it loses the search."""
-        table, poses = self.surviving(obs)
-        ranked = self.ranked(obs, table, poses, actions, views)
-        if not ranked:
-            return None
-        if self.risk <= 0 or len(ranked) == 1:
-            return ranked[0][3]
+    def risk_features(self, obs: Observation, table: PoseTable, poses: np.ndarray,
+                      views: list[BodyView], ranked: list[tuple[float, float, float, Action]],
+                      top: int | None = None) -> np.ndarray:
+        """:func:`~laxray.policy.risk.push_features` of the first ``top`` pushes of ``ranked``
+        (default ``risk_top``), with the surviving poses' visible share in ``obs``."""
         visible_now = 0.0
         if len(poses):
             visible_now = float(_visible_shares(
                 table.index, table.depth, table.start, poses,
                 np.ascontiguousarray(obs.depth, np.float32).ravel(), self.depth_tol).mean())
-        x = push_features(obs, table, poses, views, ranked, visible_now, top=self.risk_top)
-        lost = self.risk_model.predict(x)
-        score = x[:, 0] - self.risk * lost
-        return ranked[int(np.argmax(score))][3]
+        return push_features(obs, table, poses, views, ranked, visible_now,
+                             top=self.risk_top if top is None else top)
+
+    def order(self, obs: Observation, table: PoseTable, poses: np.ndarray,
+              actions: list[Action], views: list[BodyView]) -> list[Action]:
+        """Every push, best first: the ``risk_top`` of highest value by
+        ``value - risk * P(lost)``, then the rest by value."""
+        ranked = self.ranked(obs, table, poses, actions, views)
+        if self.risk <= 0 or len(ranked) < 2:
+            return [r[3] for r in ranked]
+        x = self.risk_features(obs, table, poses, views, ranked)
+        score = x[:, 0] - self.risk * self.risk_model.predict(x)
+        top = sorted(range(len(x)), key=lambda i: -score[i])  # stable: ties keep value order
+        return [ranked[i][3] for i in top] + [r[3] for r in ranked[len(x):]]
+
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
+        """The first push of the plan most likely to reveal the target, less the learned risk
+        that it loses the search."""
+        table, poses = self.surviving(obs)
+        order = self.order(obs, table, poses, actions, views)
+        return order[0] if order else None
 
 
 @register("reveal")
