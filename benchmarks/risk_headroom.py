@@ -32,7 +32,6 @@ from tqdm import tqdm
 from laxray.bench import scene_seed
 from laxray.oracle import plan
 from laxray.perception.belief import ExactPerception
-from laxray.policy.actions import body_views
 from laxray.policy.reveal import Reveal
 from laxray.render import render, visible_fraction
 from laxray.search import search
@@ -55,9 +54,7 @@ def vetted(job: tuple[int, int, int, int, int, int]) -> dict | None:
     vetoes = 0
     for step in range(10):
         obs = render(scene).without_truth()
-        views = body_views(obs)
-        policy._learn(views)
-        actions = [a for a in policy.options(obs, views) if not policy._is_blocked(a)]
+        views, actions = policy.feasible(obs)
         order = policy.order(obs, *policy.surviving(obs), actions, views) if actions else []
         if not order:
             return {"count": count, "index": index, "success": False, "vetoes": vetoes}
@@ -68,8 +65,7 @@ def vetted(job: tuple[int, int, int, int, int, int]) -> dict | None:
                 if alive(after):
                     choice, vetoes = a, vetoes + (k > 0)
                     break
-        v = next(v for v in views if v.label == choice.label)
-        policy._last = (choice, v.x_min, v.x_max)
+        policy.remember(choice, views)
         scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
         if visible_fraction(scene) >= 0.9:
             return {"count": count, "index": index, "success": True, "vetoes": vetoes,

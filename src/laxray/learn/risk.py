@@ -22,7 +22,6 @@ import numpy as np
 from ..bench import scene_seed
 from ..oracle import plan
 from ..perception.belief import ExactPerception
-from ..policy.actions import body_views
 from ..policy.reveal import Reveal
 from ..policy.risk import FEATURES, RiskModel, auc, fit_risk
 from ..render import render, visible_fraction
@@ -96,9 +95,7 @@ def label_scene(job: tuple[int, int, int], spec: RiskSpec) -> tuple[np.ndarray, 
     rows, lost = [], []
     for _ in range(spec.max_steps):
         obs = render(scene).without_truth()
-        views = body_views(obs)
-        policy._learn(views)
-        actions = [a for a in policy.options(obs, views) if not policy._is_blocked(a)]
+        views, actions = policy.feasible(obs)
         if not actions:
             break
         table, poses = policy.surviving(obs)
@@ -112,8 +109,7 @@ def label_scene(job: tuple[int, int, int], spec: RiskSpec) -> tuple[np.ndarray, 
                 rows.append(row)
                 lost.append(not _alive(after, spec))
         choice = ranked[0][3]
-        v = next(v for v in views if v.label == choice.label)
-        policy._last = (choice, v.x_min, v.x_max)
+        policy.remember(choice, views)
         scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
         if visible_fraction(scene) >= spec.success:
             break

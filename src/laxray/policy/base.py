@@ -40,16 +40,25 @@ class Policy:
         """The next push, or None when no push is possible."""
         if not hasattr(self, "_blocked"):
             self.reset(getattr(self, "perception", None))
-        views = body_views(obs)
-        self._learn(views)
-        actions = [a for a in self.options(obs, views) if not self._is_blocked(a)]
+        views, actions = self.feasible(obs)
         if not actions:
             return None
         action = self.choose(obs, belief, actions, views)
         if action is not None:
-            v = next(v for v in views if v.label == action.label)
-            self._last = (action, v.x_min, v.x_max)
+            self.remember(action, views)
         return action
+
+    def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
+        """The visible bodies and the pushes :meth:`choose` may pick from now, after learning
+        what the last push did (call once per step, before choosing)."""
+        views = body_views(obs)
+        self._learn(views)
+        return views, [a for a in self.options(obs, views) if not self._is_blocked(a)]
+
+    def remember(self, action: Action, views: list[BodyView]) -> None:
+        """Note the push taken, so that the next step can tell whether its body moved."""
+        v = next(v for v in views if v.label == action.label)
+        self._last = (action, v.x_min, v.x_max)
 
     def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
         """The pushes this policy considers: the paper's candidates (override to widen)."""
