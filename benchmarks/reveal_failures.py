@@ -70,16 +70,21 @@ def verdict(failure: dict) -> tuple[str, int | None, str | None]:
     return "always", None, None
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the analysis and print its summary."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def protocol_arguments(ap: argparse.ArgumentParser, budget: int) -> None:
+    """The scenes (root seed, counts, scenes per count), the oracle's limits and the workers."""
     ap.add_argument("--scenes", type=int, default=200, help="scenes per count (default 200)")
     ap.add_argument("--seed", type=int, default=0, help="root seed (default 0, the benchmark's)")
     ap.add_argument("--counts", type=int, nargs="+", default=[2, 4, 6, 8])
     ap.add_argument("--depth", type=int, default=3, help="oracle's longest sequence (default 3)")
-    ap.add_argument("--budget", type=int, default=4000,
-                    help="oracle's simulated pushes per state (default 4000)")
+    ap.add_argument("--budget", type=int, default=budget,
+                    help=f"oracle's simulated pushes per state (default {budget})")
     ap.add_argument("--workers", type=int, default=2)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the analysis and print its summary."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    protocol_arguments(ap, budget=4000)
     args = ap.parse_args(argv)
     print(f"machine: {machine()}")
     print(f"command: python {shlex.join(sys.argv)}")

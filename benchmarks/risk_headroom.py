@@ -26,6 +26,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
+from reveal_failures import protocol_arguments
 from speed_search import machine
 from tqdm import tqdm
 
@@ -46,8 +47,8 @@ def vetted(job: tuple[int, int, int, int, int, int]) -> dict | None:
     if search(scene, Reveal()).success:
         return None
 
-    def alive(s) -> bool:
-        return visible_fraction(s) >= 0.9 or plan(s, max_depth=depth, budget=budget) is not None
+    def alive(s) -> bool:  # plan() answers [] for a target already revealed
+        return plan(s, max_depth=depth, budget=budget) is not None
 
     policy = Reveal()
     policy.reset(ExactPerception())
@@ -76,14 +77,8 @@ def vetted(job: tuple[int, int, int, int, int, int]) -> dict | None:
 def main(argv: list[str] | None = None) -> int:
     """Run the analysis and print its summary."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", type=int, default=200, help="scenes per count (default 200)")
-    ap.add_argument("--seed", type=int, default=0, help="root seed (default 0, the benchmark's)")
-    ap.add_argument("--counts", type=int, nargs="+", default=[2, 4, 6, 8])
+    protocol_arguments(ap, budget=3000)
     ap.add_argument("--top", type=int, default=6, help="pushes vetted per step (default 6)")
-    ap.add_argument("--depth", type=int, default=3, help="oracle's longest sequence (default 3)")
-    ap.add_argument("--budget", type=int, default=3000,
-                    help="oracle's simulated pushes per state (default 3000)")
-    ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     print(f"machine: {machine()}")
     print(f"command: python {shlex.join(sys.argv)}")

@@ -82,8 +82,8 @@ class RiskSpec:
 
 
 def _alive(scene, spec: RiskSpec) -> bool:
-    return (visible_fraction(scene) >= spec.success
-            or plan(scene, spec.success, max_depth=spec.depth, budget=spec.budget) is not None)
+    # plan() answers [] for a target already revealed: None only when no way is found
+    return plan(scene, spec.success, max_depth=spec.depth, budget=spec.budget) is not None
 
 
 def label_scene(job: tuple[int, int, int], spec: RiskSpec) -> tuple[np.ndarray, np.ndarray]:
