@@ -10,7 +10,7 @@ rendered at 256 x 256. Each scene is segmented from depth alone in five conditio
 default camera; a jittered camera (the paper's random camera positions); a jittered camera
 with depth noise of 1 mm at 1 m growing as depth squared (``noise=0.001``); 2 % of the
 readings dropped (NaN); and the jittered camera seen through laxray's PrimeSense-like sensor
-model (:data:`laxray.sensor.PRIMESENSE`: quadratic noise, quantisation, shadows, dropouts;
+model (:data:`laxray.robot.sensor.PRIMESENSE`: quadratic noise, quantisation, shadows, dropouts;
 segmented with ``noise=PRIMESENSE.effective_sigma``; drawn from its own random stream, so the
 other columns do not depend on it), where pixels without a reading count against the IoU.
 The score is the mean IoU over visible bodies (at least 20 pixels) of the best-matching
@@ -33,7 +33,7 @@ from speed_search import machine
 
 from laxray import generate_scene, render
 from laxray.perception.segment import detect_target, segment_depth, segmentation_iou
-from laxray.sensor import PRIMESENSE
+from laxray.robot.sensor import PRIMESENSE
 
 CONDITIONS = ("default camera", "jittered camera", "jittered + noise", "2 % dropped",
               "PrimeSense model")

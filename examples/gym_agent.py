@@ -55,7 +55,7 @@ def main() -> None:
         found += revealed
         print(f"episode {episode}: {'found' if revealed else 'not found'}, return {total:g}")
         if frames is not None:
-            from laxray.episode_frames import write_gif
+            from laxray.viz.episode import write_gif
 
             print(f"wrote {write_gif(frames, args.gif)} ({len(frames)} frames)")
     rate = found / max(args.episodes, 1)

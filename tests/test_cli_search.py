@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from laxray import load_scene
-from laxray.cli import MAX_GRID_POSES, main
+from laxray.cli import main
+from laxray.cli.common import MAX_GRID_POSES
 from laxray.viz import OCCUPANCY_DPI, OCCUPANCY_FIGSIZE
 
 #: Seeds of the easy two-occluder scenes DAR is expected to solve.
@@ -295,12 +296,12 @@ def test_failed_write_leaves_nothing(work: Path, capsys, monkeypatch) -> None:
 def test_failed_picture_undoes_the_npz(work: Path, capsys, monkeypatch) -> None:
     """The npz and its picture are written together: when the picture fails, the npz is
     removed again (or its old content put back)."""
-    import laxray.viz
+    import laxray.viz.figures
 
     def broken_write(path, data):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(laxray.viz, "write_atomic", broken_write)
+    monkeypatch.setattr(laxray.viz.figures, "write_atomic", broken_write)
     argv = ["occupancy", str(work / "scene.json"), "-o", str(work / "o.npz")]
     expect_error(capsys, argv, "cannot write", "o.png", "No space left")
     assert files(work) == {"scene.json"}

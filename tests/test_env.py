@@ -17,8 +17,7 @@ from hypothesis import strategies as st
 
 import laxray
 from laxray import generate_scene, render
-from laxray.agents import Agent, agent, run_episode
-from laxray.env import (
+from laxray.envs import (
     CONTINUOUS_ENV_ID,
     ENV_ID,
     ShelfSearchContinuousEnv,
@@ -27,9 +26,10 @@ from laxray.env import (
     observation_to_dict,
     slot_labels,
 )
-from laxray.episode_frames import frame_size
+from laxray.envs.agents import Agent, agent, run_episode
 from laxray.search import search
 from laxray.sim import target_size_from_aspect
+from laxray.viz.episode import frame_size
 
 
 def positions(scene) -> list[tuple[float, float]]:
@@ -62,7 +62,7 @@ def test_import_registers_both_ids_without_importing_the_env_or_torch() -> None:
     code = ("import sys, gymnasium, laxray; "
             f"assert {ENV_ID!r} in gymnasium.registry; "
             f"assert {CONTINUOUS_ENV_ID!r} in gymnasium.registry; "
-            "assert 'laxray.env' not in sys.modules; assert 'torch' not in sys.modules; "
+            "assert 'laxray.envs' not in sys.modules; assert 'torch' not in sys.modules; "
             "print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
@@ -274,7 +274,7 @@ def test_occupancy_observation_is_the_fused_P() -> None:
 
 
 def test_sensor_noise_option_gives_search_noise_frames() -> None:
-    from laxray.sensor import PRIMESENSE
+    from laxray.robot.sensor import PRIMESENSE
 
     scene = generate_scene(4, 21)
     env = ShelfSearchContinuousEnv(sensor_noise=True)

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from laxray.camera import Camera
-from laxray.frames_io import (
+from laxray.robot.frames_io import (
     FrameError,
     depth_png_bytes,
     read_camera,

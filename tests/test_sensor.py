@@ -14,8 +14,8 @@ from laxray.bench.runner import Task, make_tasks
 from laxray.bench.store import episode_key
 from laxray.camera import Camera
 from laxray.perception.frame import drop_specks, robot_view, target_labels
+from laxray.robot.sensor import PRIMESENSE, SensorNoise, default_intrinsics
 from laxray.search import search
-from laxray.sensor import PRIMESENSE, SensorNoise, default_intrinsics
 
 QUIET = dict(edge_dropout=0.0, graze_start_deg=89.0, graze_end_deg=90.0, baseline=0.0,
              rgb_sigma=0.0)

@@ -10,7 +10,8 @@ from PIL import Image
 
 from laxray import generate_scene, render, save_scene
 from laxray.cli import main
-from laxray.episode_frames import (
+from laxray.search import search
+from laxray.viz.episode import (
     FRAME_DPI,
     FRAME_FIGSIZE,
     episode_frame,
@@ -19,7 +20,6 @@ from laxray.episode_frames import (
     write_frames,
     write_gif,
 )
-from laxray.search import search
 
 
 @pytest.fixture(scope="module")

@@ -12,12 +12,12 @@ from laxray import generate_scene, render
 from laxray.viz import (
     DEMO_DPI,
     DEMO_FIGSIZE,
-    _agg_figure,
     demo_figure,
     segmentation_colors,
     segmentation_image,
     topdown,
 )
+from laxray.viz.figures import _agg_figure
 
 
 @pytest.fixture(scope="module")

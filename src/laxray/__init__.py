@@ -12,8 +12,9 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Blade", "Body", "Camera", "GenerationError", "Observation", "PushResult", "Scene",
-    "SceneError", "Shelf", "ShelfSearchContinuousEnv", "ShelfSearchEnv", "agent",
-    "generate_scene", "load_scene", "push", "render", "save_scene", "visible_fraction",
+    "SceneError", "Shelf", "ShelfSearchContinuousEnv", "ShelfSearchEnv", "agent", "Episode",
+    "generate_scene", "load_scene", "push", "render", "run_search", "save_scene",
+    "visible_fraction",
     "__version__",
 ]
 
@@ -22,22 +23,24 @@ def _register() -> None:
     # entry points are strings: the environments' module is imported only by gymnasium.make
     import gymnasium
 
-    for env_id, entry in (("laxray/ShelfSearch-v0", "laxray.env:ShelfSearchEnv"),
+    for env_id, entry in (("laxray/ShelfSearch-v0", "laxray.envs.shelf:ShelfSearchEnv"),
                           ("laxray/ShelfSearchContinuous-v0",
-                           "laxray.env:ShelfSearchContinuousEnv")):
+                           "laxray.envs.shelf:ShelfSearchContinuousEnv")):
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=entry)
 
 
 _register()
 
-_LAZY = {"agent": ("agents", "agent"), "ShelfSearchEnv": ("env", "ShelfSearchEnv"),
-         "ShelfSearchContinuousEnv": ("env", "ShelfSearchContinuousEnv")}
+_LAZY = {"agent": ("envs.agents", "agent"), "ShelfSearchEnv": ("envs.shelf", "ShelfSearchEnv"),
+         "ShelfSearchContinuousEnv": ("envs.shelf", "ShelfSearchContinuousEnv"),
+         "run_search": ("search", "search"), "Episode": ("search", "Episode")}
 
 
 def __getattr__(name: str) -> Any:
-    """``laxray.agent``, ``laxray.ShelfSearchEnv`` and ``laxray.ShelfSearchContinuousEnv``,
-    imported on first use (so that ``import laxray`` stays light)."""
+    """``laxray.run_search``, ``laxray.Episode``, ``laxray.agent``, ``laxray.ShelfSearchEnv`` and
+    ``laxray.ShelfSearchContinuousEnv``, imported on first use (so that ``import laxray`` stays
+    light)."""
     if name in _LAZY:
         import importlib
 

@@ -14,16 +14,17 @@ from typing import Any
 import numpy as np
 
 from .observation import Observation
-from .perception.belief import ExactPerception, Perception
+from .perception.belief import Perception
+from .perception.factory import PERCEPTIONS, make_perception
 from .perception.frame import robot_view
 from .policy.actions import Action
 from .policy.base import Policy, make_policy
 from .render import render, visible_fraction
 from .scene import Scene
-from .sensor import SensorNoise
-from .sim.physics import Blade, push
 
-PERCEPTIONS = ("exact", "learned")
+__all__ = ["PERCEPTIONS", "Episode", "StepRecord", "make_perception", "search"]
+from .robot.sensor import SensorNoise
+from .sim.physics import Blade, push
 
 
 @dataclass
@@ -85,33 +86,6 @@ class Episode:
         return asdict(self)
 
 
-def make_perception(perception: str | Perception = "exact", fusion: str = "min",
-                    weights: str | None = None, allow_missing: bool = False) -> Perception:
-    """A perception by name, or the object itself.
-
-    ``"exact"``: pose enumeration (either fusion). ``"learned"``: the occupancy network
-    (``weights``, default the shipped ones; min-fusion only; needs torch); ``"learned:PATH"``
-    names the weights in the string (as the benchmark records it). ``allow_missing``: depth
-    pixels without a reading (NaN, as a real sensor gives) count as unknown.
-    """
-    if not isinstance(perception, str):
-        return perception
-    if perception.startswith("learned:"):
-        perception, weights = "learned", perception.split(":", 1)[1]
-    if perception == "exact":
-        if weights is not None:
-            raise ValueError("a weights file is for learned perception, not exact")
-        return ExactPerception(fusion=fusion, allow_missing=allow_missing)
-    if perception == "learned":
-        if fusion != "min":
-            raise ValueError(f"learned perception fuses with min only (the network gives no "
-                             f"pose set for {fusion!r} fusion)")
-        from .perception.learned import LearnedPerception
-
-        return LearnedPerception(weights, allow_missing=allow_missing)
-    raise ValueError(f"unknown perception {perception!r} (known: {', '.join(PERCEPTIONS)})")
-
-
 def search(scene: Scene, policy: str | Policy = "default", perception: str | Perception = "exact",
            max_steps: int = 10, success: float = 0.9, fusion: str = "min",
            blade: Blade | None = None, weights: str | None = None,
@@ -139,7 +113,7 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
     weights : str, optional
         Weights file for ``perception="learned"`` (default: the shipped network).
     noise : SensorNoise, optional
-        A sensor model (:data:`laxray.sensor.PRIMESENSE` for ``--noise``). Each frame is then
+        A sensor model (:data:`laxray.robot.sensor.PRIMESENSE` for ``--noise``). Each frame is then
         corrupted by it, and perception and the policy get only what a robot would compute
         from that frame: depth-discontinuity segmentation and the colour-detected target
         (:func:`laxray.perception.frame.robot_view`), not the renderer's segmentation. Named

@@ -127,7 +127,7 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
         ``(sx, sy, height)`` of the target, metres.
     noise : float, default 0.0
         Depth noise at 1 m (metres, growing as depth squared) for the segmentation's
-        tolerances (:attr:`laxray.sensor.SensorNoise.effective_sigma`).
+        tolerances (:attr:`laxray.robot.sensor.SensorNoise.effective_sigma`).
     colour : TargetColour, optional
         Target colour thresholds (default green).
 
@@ -159,7 +159,7 @@ def robot_view(obs: Observation, noise: float = 0.0,
                colour: TargetColour | None = None) -> Observation:
     """``obs`` with its segmentation and target mask recomputed from its own depth and colour.
 
-    For a rendered (and possibly :class:`~laxray.sensor.SensorNoise`-corrupted) observation:
+    For a rendered (and possibly :class:`~laxray.robot.sensor.SensorNoise`-corrupted) observation:
     drops the renderer's ground truth (segmentation, target mask, amodal mask) and puts what a
     robot would compute in its place (:func:`frame_observation`).
     """

@@ -1,4 +1,9 @@
-"""The policy interface and the registry of policies by name."""
+"""The policy interface and the registry of policies by name.
+
+Each policy registers itself where it is defined (:func:`register`); the package
+(:mod:`laxray.policy`) imports every policy module once, so any import of the package, or of a
+module in it, fills the registry.
+"""
 
 from __future__ import annotations
 
@@ -109,8 +114,6 @@ def register(name: str) -> Callable[[Callable[..., Policy]], Callable[..., Polic
 
 def available() -> list[str]:
     """Names of the registered policies (patterns shown as their examples)."""
-    from . import dar, der, reveal, uniform  # noqa: F401 - registration side effect
-
     return ["default"] + sorted(_REGISTRY) + [p.pattern.strip("^$") for p, _ in _PATTERNS]
 
 
@@ -123,8 +126,6 @@ def make_policy(name: str | Policy, **kwargs: Any) -> Policy:
     ``der-3``), ``reveal``, ``reveal-<n>``, or ``default`` (:data:`DEFAULT_POLICY`)."""
     if isinstance(name, Policy):
         return name
-    from . import dar, der, reveal, uniform  # noqa: F401 - registration side effect
-
     key = str(name).lower()
     if key == "default":
         key = DEFAULT_POLICY

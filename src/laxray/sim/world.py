@@ -127,7 +127,8 @@ class World(ABC):
         return {"name": self.name}
 
     def close(self) -> None:
-        """Release what the world holds (renderer contexts)."""
+        """Release what the world holds (renderer contexts); nothing by default."""
+        return None
 
 
 class FossWorld(World):

@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .observation import Observation
-from .scene import TARGET_COLOR, Scene, write_atomic
+from ..observation import Observation
+from ..scene import TARGET_COLOR, Scene, write_atomic
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -425,7 +425,7 @@ def occupancy_figure(obs: Observation, belief_or_p, P: np.ndarray | None,  # noq
     """
     from matplotlib import colormaps
 
-    from .perception.belief import column_distribution, entropy
+    from ..perception.belief import column_distribution, entropy
 
     if hasattr(belief_or_p, "fused"):
         p = np.asarray(belief_or_p.fused, dtype=float)

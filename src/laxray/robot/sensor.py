@@ -27,7 +27,7 @@ reports depth ``z = f b / d``. Everything below follows from that:
 5. **Range.** Readings nearer than ``min_range`` or farther than ``max_range`` are missing.
 6. **RGB noise.** Gaussian, ``rgb_sigma`` levels of 255 per channel, rounded and clipped.
 
-Missing readings are NaN (REP 118 float encoding; ``laxray.frames_io`` writes them as 0 in a
+Missing readings are NaN (REP 118 float encoding; ``laxray.robot.frames_io`` writes them as 0 in a
 16-bit PNG). Every random draw comes from the caller's generator, so a seeded generator gives
 the same frame.
 
@@ -43,8 +43,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from .camera import PRIMESENSE_HFOV_DEG, Camera
-from .observation import Observation
+from ..camera import PRIMESENSE_HFOV_DEG, Camera
+from ..observation import Observation
 
 __all__ = ["PRIMESENSE", "SensorNoise", "default_intrinsics"]
 

@@ -28,21 +28,20 @@ from typing import Any
 
 import numpy as np
 
-from .camera import Camera
-from .perception.belief import Belief
-from .perception.frame import TargetColour, frame_observation
-from .perception.occupancy import ExactOccupancy, pose_table
-from .policy.actions import Action, BladeSpec
-from .policy.base import make_policy
-from .scene import Shelf, write_atomic
-from .search import make_perception
+from ..camera import Camera
+from ..motion import DEFAULT_STANDOFF, blade_path
+from ..perception.belief import Belief
+from ..perception.factory import make_perception
+from ..perception.frame import TargetColour, frame_observation
+from ..perception.occupancy import ExactOccupancy, pose_table
+from ..policy.actions import Action, BladeSpec
+from ..policy.base import make_policy
+from ..scene import Shelf, write_atomic
 from .sensor import PRIMESENSE
 
 __all__ = ["PlanError", "PlanState", "plan_step", "waypoints"]
 
 STATE_VERSION = 1
-#: Default distance of home and pre-insertion in front of the shelf's open face, metres.
-DEFAULT_STANDOFF = 0.10
 #: The blade the policies plan with (:class:`laxray.policy.actions.BladeSpec` defaults).
 DEFAULT_BLADE = BladeSpec()
 
@@ -111,9 +110,14 @@ class PlanState:
                 meta = json.loads(str(z["meta"]))
                 alive = z["alive"] if bool(z["has_alive"]) else None
                 arrays = z["p"], z["fused"]
-        except (OSError, ValueError, KeyError, EOFError, json.JSONDecodeError) as exc:
-            raise PlanError(f"state {p}: not a laxray plan state ({exc}); use --reset to "
-                            "start over") from None
+        except OSError as exc:
+            raise PlanError(f"state {p}: cannot read it ({exc.strerror or exc})") from None
+        except KeyError as exc:
+            raise PlanError(f"state {p}: not a laxray plan state (it has no {exc} array); use "
+                            "--reset to start over") from None
+        except Exception:  # noqa: BLE001 - any damage: a bad zip, pickled objects, bad JSON
+            raise PlanError(f"state {p}: not a laxray plan state (a damaged or foreign file); "
+                            "use --reset to start over") from None
         if not isinstance(meta, dict) or meta.get("version") != STATE_VERSION:
             raise PlanError(f"state {p}: unknown state version; use --reset to start over")
         belief = Belief.from_fused(arrays[0], arrays[1], alive, meta["fusion"], meta["step"],
@@ -149,14 +153,9 @@ def waypoints(action: Action, blade: BladeSpec = DEFAULT_BLADE,
         ``push`` (its end), ``retract`` (back to the start), ``back-out`` (the pre-insertion
         point again), ``home``.
     """
-    z = blade.z + 0.5 * blade.height
-    x, y = action.start
-    home_pt = np.array([0.0, -standoff, z]) if home is None else np.asarray(home, float)
-    pre = np.array([x, min(home_pt[1], -standoff), z])
-    start = np.array([x, y, z])
-    end = np.array([x + action.sign * action.distance, y, z])
-    return [("pre-insertion", pre), ("insertion", start), ("push", end), ("retract", start),
-            ("back-out", pre), ("home", home_pt)]
+    path = blade_path(action.start, action.direction, action.distance,
+                      mid_height=blade.z + 0.5 * blade.height, standoff=standoff, home=home)
+    return [(w.name, w.point) for w in path]
 
 
 def _visible_estimate(obs, table, mask_pixels: int) -> float | None:
@@ -201,7 +200,7 @@ def plan_step(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
         ``(4, 4)`` camera-to-robot-base transform; the waypoints are then in the base frame.
     noise : float, optional
         Depth noise at 1 m for segmentation (default the PrimeSense model's,
-        :attr:`laxray.sensor.SensorNoise.effective_sigma`).
+        :attr:`laxray.robot.sensor.SensorNoise.effective_sigma`).
     colour : TargetColour, optional
         Target colour thresholds (default green).
     target_visible : bool

@@ -1,7 +1,7 @@
-"""The ``laxray plan`` command (registered by :mod:`laxray.cli`): one step of a robot loop.
+"""The ``laxray plan`` command: one step of a robot loop.
 
-Reads the files a camera driver writes (:mod:`laxray.frames_io`), runs
-:func:`laxray.plan.plan_step` with the history from the state file, writes the new state and
+Reads the files a camera driver writes (:mod:`laxray.robot.frames_io`), runs
+:func:`laxray.robot.plan.plan_step` with the history from the state file, writes the new state and
 prints the push as one JSON object. See ``docs/plan.md``.
 """
 
@@ -10,13 +10,22 @@ from __future__ import annotations
 import argparse
 import json
 
-from .sim.generate import TARGET_SIZE
+from ..sim.generate import TARGET_SIZE
+from .common import (
+    CLIError,
+    add_perception_options,
+    check_output_file,
+    finite_arg,
+    json_default,
+    perception_name,
+    policy_arg,
+    positive_arg,
+    threshold_arg,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``plan`` to the ``laxray`` subcommands."""
-    from .cli import _finite, _policy, _positive, _threshold, add_perception_options
-
     p = sub.add_parser(
         "plan", help="plan one push from a real camera frame (a robot loop's step)",
         description="One planning step for a robot: read an RGB-D frame as a camera driver "
@@ -36,11 +45,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         "camera's pose in the shelf frame")
     p.add_argument("--shelf", required=True, metavar="SHELF.json",
                    help="the shelf's interior width, depth, height (a scene file works too)")
-    p.add_argument("--target-size", type=_positive, nargs=3, metavar=("W", "D", "H"),
+    p.add_argument("--target-size", type=positive_arg, nargs=3, metavar=("W", "D", "H"),
                    default=list(TARGET_SIZE),
                    help="target box: width across, depth into the shelf, height, metres "
                         "(default the paper's 0.07 m cube)")
-    p.add_argument("--policy", type=_policy, default="der-2", metavar="NAME",
+    p.add_argument("--policy", type=policy_arg, default="der-2", metavar="NAME",
                    help="der-2 (default, the paper's best on its robot), dar, der-N, uniform, "
                         "reveal, default")
     add_perception_options(p)
@@ -53,22 +62,22 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         "and quaternion): waypoints in the base frame")
     p.add_argument("--target-visible", action="store_true",
                    help="the target is known to be in view: no target colour is an error")
-    p.add_argument("--hue", type=_finite, nargs=2, default=None, metavar=("LO", "HI"),
+    p.add_argument("--hue", type=finite_arg, nargs=2, default=None, metavar=("LO", "HI"),
                    help="target hue range in degrees (default 95 160, green)")
-    p.add_argument("--min-saturation", type=_threshold, default=0.4, metavar="S",
+    p.add_argument("--min-saturation", type=threshold_arg, default=0.4, metavar="S",
                    help="target colour's smallest saturation, (0, 1] (default 0.4)")
-    p.add_argument("--min-value", type=_threshold, default=0.08, metavar="V",
+    p.add_argument("--min-value", type=threshold_arg, default=0.08, metavar="V",
                    help="target colour's smallest value (brightness), (0, 1] (default 0.08)")
-    p.add_argument("--depth-noise", type=_positive, default=None, metavar="SIGMA",
+    p.add_argument("--depth-noise", type=positive_arg, default=None, metavar="SIGMA",
                    help="depth noise at 1 m, metres, growing as depth squared, for the "
                         "segmentation's tolerances (default the PrimeSense model's, 0.0016)")
-    p.add_argument("--success", type=_threshold, default=0.9, metavar="F",
+    p.add_argument("--success", type=threshold_arg, default=0.9, metavar="F",
                    help="estimated visible share of the target at which the search is done "
                         "(status found, no push; default 0.9)")
-    p.add_argument("--standoff", type=_positive, default=0.10, metavar="M",
+    p.add_argument("--standoff", type=positive_arg, default=0.10, metavar="M",
                    help="distance in front of the shelf where the blade turns into its lane "
                         "(default 0.10 m)")
-    p.add_argument("--home", type=_finite, nargs=3, default=None, metavar=("X", "Y", "Z"),
+    p.add_argument("--home", type=finite_arg, nargs=3, default=None, metavar=("X", "Y", "Z"),
                    help="home position of the blade, shelf frame (default 0, -standoff, "
                         "blade mid-height)")
     p.set_defaults(func=cmd_plan)
@@ -79,13 +88,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     """Plan one push and print it as JSON."""
     import numpy as np
 
-    from .cli import CLIError, _check_output_file, _json_default, perception_name
-    from .frames_io import FrameError, read_camera, read_depth, read_pose, read_rgb, read_shelf
-    from .perception.frame import TargetColour
-    from .perception.segment import DEFAULT_TARGET_HUE
-    from .plan import PlanError, PlanState, plan_step
+    from ..perception.frame import TargetColour
+    from ..perception.segment import DEFAULT_TARGET_HUE
+    from ..robot.frames_io import (
+        FrameError,
+        read_camera,
+        read_depth,
+        read_pose,
+        read_rgb,
+        read_shelf,
+    )
+    from ..robot.plan import PlanError, PlanState, plan_step
 
-    state_path = _check_output_file(args.state)
+    state_path = check_output_file(args.state)
     perception = perception_name(args)
     try:
         camera = read_camera(args.camera)
@@ -111,5 +126,5 @@ def cmd_plan(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CLIError(f"cannot write {state_path}: {exc.strerror or exc}") from None
     result["state"] = str(state_path)
-    print(json.dumps(result, default=_json_default))
+    print(json.dumps(result, default=json_default))
     return 0

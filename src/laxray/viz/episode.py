@@ -12,7 +12,7 @@ A frame has three panels side by side:
 
 Frames are built on their own Agg canvas (no pyplot) and returned as ``(h, w, 3)`` uint8
 arrays of a fixed size (:data:`FRAME_FIGSIZE` x dpi, 960 x 368 at the default 80 dpi), which
-is what ``render_mode="rgb_array"`` of :class:`laxray.env.ShelfSearchEnv` returns and what
+is what ``render_mode="rgb_array"`` of :class:`laxray.envs.ShelfSearchEnv` returns and what
 ``laxray show`` writes.
 """
 
@@ -26,16 +26,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .geometry import convex_hull
-from .observation import Observation
-from .scene import Scene, write_atomic
-from .sim.physics import Blade
-from .viz import P_COLORS, _agg_figure, _outline, draw_P, topdown
+from ..geometry import convex_hull
+from ..observation import Observation
+from ..scene import Scene, write_atomic
+from ..sim.physics import Blade
+from .figures import P_COLORS, _agg_figure, _outline, draw_P, topdown
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
-    from .perception.belief import Belief
+    from ..perception.belief import Belief
 
 #: Size of a frame: inches and dots per inch (960 x 368 pixels).
 FRAME_FIGSIZE = (12.0, 4.6)

@@ -16,7 +16,7 @@ The environment is the simulator: it holds the true scene, renders it, pushes in
 scores with the true visible fraction. What it returns as the observation is what a robot has
 (depth, RGB, segmentation, the target's visible mask, the camera and the shelf), never the
 scene; :func:`observation_from_dict` turns it back into an :class:`~laxray.Observation` for
-perception and policies (:mod:`laxray.agents`).
+perception and policies (:mod:`laxray.envs.agents`).
 
 Each step costs -1 (a no-op too: an invalid action uses a step of the budget, so an episode
 always ends); an episode terminates when at least ``success`` (90 %) of the target is visible
@@ -34,16 +34,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .camera import Camera
-from .observation import Observation
-from .perception.belief import Belief, Perception
-from .perception.frame import robot_view
-from .policy.actions import Action, BodyView, body_views, candidates
-from .render import render, visible_fraction
-from .scene import Scene, Shelf, load_scene
-from .sensor import PRIMESENSE, SensorNoise
-from .sim.generate import OCCLUDER_SETS, generate_scene
-from .sim.physics import Blade, push
+from ..camera import Camera
+from ..observation import Observation
+from ..perception.belief import Belief, Perception
+from ..perception.frame import robot_view
+from ..policy.actions import Action, BodyView, body_views, candidates
+from ..render import render, visible_fraction
+from ..robot.sensor import PRIMESENSE, SensorNoise
+from ..scene import Scene, Shelf, load_scene
+from ..sim.generate import OCCLUDER_SETS, generate_scene
+from ..sim.physics import Blade, push
 
 #: Registered ids of the two environments (``import laxray`` registers them).
 ENV_ID = "laxray/ShelfSearch-v0"
@@ -201,7 +201,7 @@ class ShelfSearchEnv(gym.Env):
     ----------
     render_mode : {None, "rgb_array"}
         ``"rgb_array"``: :meth:`render` returns the episode frame of
-        :func:`laxray.episode_frames.episode_frame` (RGB with the blade and the push, depth
+        :func:`laxray.viz.episode.episode_frame` (RGB with the blade and the push, depth
         with the 1D distributions, top-down view), ``(352, 960, 3)`` uint8.
     occluders : int
         Occluders of a generated scene (0 to 30); ``reset(options={"occluders": n})``
@@ -213,8 +213,8 @@ class ShelfSearchEnv(gym.Env):
     occluder_set : {"paper", "held-out"}
         Occluder distribution of generated scenes.
     sensor_noise : SensorNoise or bool, optional
-        A sensor model (:class:`laxray.sensor.SensorNoise`; True for
-        :data:`~laxray.sensor.PRIMESENSE`). Each frame is then corrupted by it, and the
+        A sensor model (:class:`laxray.robot.sensor.SensorNoise`; True for
+        :data:`~laxray.robot.sensor.PRIMESENSE`). Each frame is then corrupted by it, and the
         observation holds what a robot computes from that frame: the noisy depth (no reading:
         0) and RGB, depth-discontinuity segmentation and the colour-detected target
         (:func:`laxray.perception.frame.robot_view`), as ``laxray search --noise`` gives.
@@ -334,7 +334,7 @@ class ShelfSearchEnv(gym.Env):
             For this episode only: ``occluders``, ``target_aspect``, ``camera_jitter``,
             ``occluder_set``, ``max_visible`` (largest visible fraction a generated target
             may start with), ``scene`` (a :class:`~laxray.Scene` or a scene file to play),
-            ``sensor_noise`` (a :class:`~laxray.sensor.SensorNoise`, True or None) and
+            ``sensor_noise`` (a :class:`~laxray.robot.sensor.SensorNoise`, True or None) and
             ``noise_seed`` (seed of the noise; by default drawn from ``seed``; the same seed
             gives the frames of ``laxray.search.search(..., noise_seed=...)``).
 
@@ -425,7 +425,7 @@ class ShelfSearchEnv(gym.Env):
         """The episode frame (``render_mode="rgb_array"``), or None without a render mode."""
         if self.render_mode is None or self._scene is None or self._obs is None:
             return None
-        from .episode_frames import episode_frame
+        from ..viz.episode import episode_frame
 
         return episode_frame(self._scene, self._obs, push=self._last_push,
                              before=self._before, belief=self._belief,
@@ -577,7 +577,7 @@ def _as_scene(scene: Scene | str | Path) -> Scene:
 
 def _make_perception(perception: str | Perception) -> Perception:
     # a noisy sensor leaves pixels without a reading: they count as unknown
-    from .search import make_perception
+    from ..perception.factory import make_perception
 
     return make_perception(perception, allow_missing=True)
 
@@ -589,7 +589,7 @@ def _as_noise(noise: SensorNoise | bool | None) -> SensorNoise | None:
         return PRIMESENSE
     if isinstance(noise, SensorNoise):
         return noise
-    raise ValueError(f"sensor_noise must be a laxray.sensor.SensorNoise, True or None, got "
+    raise ValueError(f"sensor_noise must be a laxray.robot.sensor.SensorNoise, True or None, got "
                      f"{noise!r}")
 
 

@@ -2,7 +2,7 @@
 
 An :class:`Agent` turns what the environment returns, the observation dict (and the info's
 step count), into an action: it rebuilds the :class:`~laxray.Observation`
-(:func:`laxray.env.observation_from_dict`), fuses it into its own belief with its perception,
+(:func:`laxray.envs.observation_from_dict`), fuses it into its own belief with its perception,
 asks the policy for a push and encodes it for the environment's action space. It never sees
 the scene: its inputs are the observation and ``info["step"]`` only, as a policy's are in
 :func:`laxray.search.search`.
@@ -29,16 +29,16 @@ from typing import Any
 
 import numpy as np
 
-from .env import DIRECTIONS, MAX_SLOTS, observation_from_dict, slot_labels
-from .perception.belief import Belief, Perception
-from .policy.actions import Action
-from .policy.base import Policy, make_policy
+from ..perception.belief import Belief, Perception
+from ..policy.actions import Action
+from ..policy.base import Policy, make_policy
+from .shelf import DIRECTIONS, MAX_SLOTS, observation_from_dict, slot_labels
 
 KINDS = ("discrete", "continuous")
 
 
 class Agent:
-    """A policy with its perception, acting on :class:`laxray.env.ShelfSearchEnv`.
+    """A policy with its perception, acting on :class:`laxray.envs.ShelfSearchEnv`.
 
     Parameters
     ----------
@@ -71,7 +71,7 @@ class Agent:
         self.policy = make_policy(policy)
         self.kind = kind
         self.max_slots = int(max_slots)
-        from .search import make_perception
+        from ..perception.factory import make_perception
 
         self.perception: Perception = make_perception(perception, "min", weights,
                                                       allow_missing=True)

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from .camera import Camera, CameraError
-from .scene import SceneError, Shelf, write_atomic
+from ..camera import Camera, CameraError
+from ..scene import SceneError, Shelf, write_atomic
 
 __all__ = ["FrameError", "depth_png_bytes", "read_camera", "read_depth", "read_pose",
            "read_rgb", "read_shelf", "rgb_png_bytes", "write_frame"]

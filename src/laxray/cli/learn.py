@@ -1,4 +1,4 @@
-"""The ``laxray dataset`` command (registered by :mod:`laxray.cli`)."""
+"""``laxray dataset``, ``train`` and ``evaluate``: training data and the occupancy network."""
 
 from __future__ import annotations
 
@@ -7,14 +7,21 @@ import shlex
 import sys
 from pathlib import Path
 
+from .common import (
+    CLIError,
+    add_run_options,
+    check_out_folder,
+    check_output_file,
+    check_run_options,
+    positive_int_arg,
+    seed_arg,
+)
+
 DEFAULT_OUT = "laxray-data"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``dataset`` to the ``laxray`` subcommands."""
-    from ..bench.command import add_run_options
-    from ..cli import _grid_count as _positive_int
-    from ..cli import _seed
 
     p = sub.add_parser(
         "dataset", help="make training data for learned occupancy",
@@ -24,16 +31,16 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "occupancy. Writes compressed shards and OUT/manifest.json; the same "
                     "command gives the same data, and a rerun completes an interrupted one. "
                     "The test split uses other occluders (prisms, taller and wider bodies).")
-    p.add_argument("--scenes", type=_positive_int, required=True, metavar="N",
+    p.add_argument("--scenes", type=positive_int_arg, required=True, metavar="N",
                    help="number of scenes (each gives VIEWS images)")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
                    help=f"dataset folder (default {DEFAULT_OUT})")
     p.add_argument("--split", choices=("train", "val", "test"), default="train",
                    help="train and val: the paper's occluders; test: held-out ones")
-    p.add_argument("--seed", type=_seed, default=0, help="root seed (default 0)")
-    p.add_argument("--views", type=_positive_int, default=5, metavar="N",
+    p.add_argument("--seed", type=seed_arg, default=0, help="root seed (default 0)")
+    p.add_argument("--views", type=positive_int_arg, default=5, metavar="N",
                    help="camera poses per scene (default 5, as the paper)")
-    p.add_argument("--shard-size", type=_positive_int, default=16, metavar="N",
+    p.add_argument("--shard-size", type=positive_int_arg, default=16, metavar="N",
                    help="scenes per shard file (default 16)")
     add_run_options(p)
     p.set_defaults(func=cmd_dataset)
@@ -44,16 +51,14 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     """Make (or complete) the dataset and say where it went."""
     import os
 
-    from ..bench.command import _check_out, check_run_options
-    from ..cli import CLIError
-    from .dataset import DatasetSpec, _check_existing, make_dataset
+    from ..learn.dataset import DatasetSpec, check_existing, make_dataset
 
     check_run_options(args)
     folder = Path(args.out)
-    _check_out(folder)
+    check_out_folder(folder)
     spec = DatasetSpec(args.split, args.scenes, args.seed, args.views, args.shard_size)
     try:
-        _check_existing(folder, spec)
+        check_existing(folder, spec)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     bar = None
@@ -85,7 +90,6 @@ def cmd_dataset(args: argparse.Namespace) -> int:
 def _data_folders(data: Path, val: str | None, test: str | None,
                   ) -> tuple[Path, Path, Path | None]:
     """The train, val and (optional) test folders of ``--data`` / ``--val`` / ``--test``."""
-    from ..cli import CLIError
 
     if (data / "manifest.json").exists():
         if val is None:
@@ -103,8 +107,6 @@ def _data_folders(data: Path, val: str | None, test: str | None,
 
 def add_train_parsers(sub: argparse._SubParsersAction) -> None:
     """Add ``train`` and ``evaluate`` to the ``laxray`` subcommands."""
-    from ..cli import _grid_count as _positive_int
-    from ..cli import _seed
 
     p = sub.add_parser(
         "train", help="train the occupancy network on a dataset",
@@ -119,12 +121,12 @@ def add_train_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--val", default=None, metavar="DIR", help="validation split folder")
     p.add_argument("--test", default=None, metavar="DIR", help="test split folder")
     p.add_argument("--out", required=True, metavar="MODEL.pt", help="weights file to write")
-    p.add_argument("--epochs", type=_positive_int, default=12, metavar="N",
+    p.add_argument("--epochs", type=positive_int_arg, default=12, metavar="N",
                    help="passes over the training data (default %(default)s)")
-    p.add_argument("--batch-size", type=_positive_int, default=16, metavar="N",
+    p.add_argument("--batch-size", type=positive_int_arg, default=16, metavar="N",
                    help="images per step (default %(default)s)")
     p.add_argument("--lr", type=float, default=2e-3, help="peak learning rate (default 2e-3)")
-    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     p.add_argument("--resume", action="store_true", help="continue from OUT.ckpt")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
@@ -149,15 +151,14 @@ def _format_metrics(m: dict) -> str:
 
 def cmd_train(args: argparse.Namespace) -> int:
     """Train, print a line per epoch and the final figures."""
-    from ..cli import CLIError, _check_output_file
-    from . import TorchMissing, require_torch
-    from .train import DataError, TrainConfig, train
+    from ..learn import TorchMissing, require_torch
+    from ..learn.train import DataError, TrainConfig, train
 
     try:
         require_torch()
     except TorchMissing as exc:
         raise CLIError(str(exc)) from None
-    out = _check_output_file(args.out)
+    out = check_output_file(args.out)
     if out.suffix != ".pt":
         raise CLIError(f"--out {out}: give a file name ending in .pt")
     train_dir, val_dir, test_dir = _data_folders(Path(args.data), args.val, args.test)
@@ -188,9 +189,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """Print the metrics of a network on a split."""
-    from ..cli import CLIError
-    from . import TorchMissing
-    from .train import DataError, evaluate, load_split
+    from ..learn import TorchMissing
+    from ..learn.train import DataError, evaluate, load_split
 
     try:
         from ..perception.learned import LearnedOccupancy

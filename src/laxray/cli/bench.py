@@ -1,15 +1,26 @@
-"""The ``laxray benchmark`` command (registered by :mod:`laxray.cli`)."""
+"""The ``laxray benchmark`` command."""
 
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import sys
-import tempfile
 from pathlib import Path
 
-from .runner import DEFAULT_POLICIES, PAPER_COUNTS, PAPER_SCENES, QUICK_SCENES
+from ..bench.runner import DEFAULT_POLICIES, PAPER_COUNTS, PAPER_SCENES, QUICK_SCENES
+from .common import (
+    CLIError,
+    add_perception_options,
+    add_run_options,
+    check_out_folder,
+    check_run_options,
+    make_cli_perception,
+    perception_name,
+    plural,
+    policy_arg,
+    positive_int_arg,
+    seed_arg,
+)
 
 DEFAULT_OUT = "laxray-bench"
 MAX_COUNT = 20
@@ -30,16 +41,11 @@ def _count(text: str) -> int:
 def _bench_policy(text: str) -> str:
     if text.lower() == "oracle":
         return "oracle"
-    from ..cli import _policy
-
-    return _policy(text)
+    return policy_arg(text, extra=("oracle",))
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``benchmark`` to the ``laxray`` subcommands."""
-    from ..cli import _grid_count as _positive_int
-    from ..cli import _seed, add_perception_options
-
     p = sub.add_parser(
         "benchmark", help="reproduce the paper's Table I (resumable, parallel)",
         description="Run every policy on the same seeded scenes (the paper's protocol by "
@@ -50,7 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "OUT/summary.csv, OUT/table.md and OUT/plot.png.")
     p.add_argument("--counts", type=_count, nargs="+", default=list(PAPER_COUNTS),
                    metavar="N", help="occluder counts, 1-20 (default 2 4 6 8)")
-    p.add_argument("--scenes", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--scenes", type=positive_int_arg, default=None, metavar="N",
                    help=f"scenes per count (default {PAPER_SCENES}; {QUICK_SCENES} with "
                         "--quick)")
     p.add_argument("--quick", action="store_true",
@@ -60,7 +66,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="policies to compare (default: the paper's uniform dar der-1 der-2 "
                         "der-3, then reveal, the best policy here (also called default), and "
                         "oracle, the reference planner that sees the true scene)")
-    p.add_argument("--seed", type=_seed, default=0, help="root seed of the scenes (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="root seed of the scenes (default 0)")
     add_perception_options(p)
     p.add_argument("--noise", action="store_true",
                    help="PrimeSense-like sensor noise on every frame, perception from the "
@@ -74,62 +80,16 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
-def add_run_options(p: argparse.ArgumentParser) -> None:
-    """``--workers``, ``--backend``, ``--address`` and ``--no-progress``, for every command
-    that runs in parallel locally or on Ray."""
-    from ..cli import _grid_count as _positive_int
-
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local",
-                   help="local process pool (default) or Ray tasks")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster address (with --backend ray; default: start a local Ray)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def check_run_options(args: argparse.Namespace) -> None:
-    """Refuse ``--backend ray`` without Ray and ``--address`` without ``--backend ray``."""
-    from ..cli import CLIError
-    from . import ray_available
-
-    if args.backend == "ray" and not ray_available():
-        raise CLIError("--backend ray needs Ray: pip install 'laxray[ray]'")
-    if args.address and args.backend != "ray":
-        raise CLIError("--address is for --backend ray")
-
-
-def _check_out(folder: Path) -> None:
-    from ..cli import CLIError
-
-    probe_dir = folder
-    while not probe_dir.exists():
-        probe_dir = probe_dir.parent
-    if not probe_dir.is_dir():
-        raise CLIError(f"--out: {probe_dir} is not a folder")
-    if folder.exists() and not folder.is_dir():
-        raise CLIError(f"--out: {folder} is not a folder")
-    try:
-        fd, probe = tempfile.mkstemp(dir=probe_dir, prefix=".laxray-probe.", suffix=".tmp")
-    except OSError as exc:
-        raise CLIError(f"--out: cannot write to {probe_dir}: {exc.strerror or exc}") from None
-    os.close(fd)
-    os.unlink(probe)
-
-
 def cmd_benchmark(args: argparse.Namespace) -> int:
     """Run the benchmark and print its table."""
-    from ..cli import CLIError
-    from . import EpisodeFailed, Interrupted, benchmark
+    from ..bench import EpisodeFailed, Interrupted, benchmark
 
     check_run_options(args)
     if args.quick and args.scenes is not None:
         raise CLIError("give either --quick or --scenes")
     scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
     folder = Path(args.out)
-    _check_out(folder)
-    from ..cli import make_cli_perception, perception_name
-
+    check_out_folder(folder)
     perception = perception_name(args)
     if perception != "exact":
         make_cli_perception(args, args.fusion)  # torch and the weights, checked before any work
@@ -143,14 +103,15 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
                         address=args.address, progress=not args.no_progress, command=command,
                         noise="primesense" if args.noise else "")
     except Interrupted as exc:
-        print(f"laxray: interrupted; {exc.args[0] if exc.args else 0} new episodes kept in "
-              f"{folder / 'episodes.jsonl'}; run the same command to resume", file=sys.stderr)
+        kept = plural(exc.args[0] if exc.args else 0, "new episode")
+        print(f"laxray: interrupted; {kept} kept in {folder / 'episodes.jsonl'}; run the same "
+              "command to resume", file=sys.stderr)
         return 130
     except EpisodeFailed as exc:
-        print(f"laxray: error: {exc}\n{exc.computed} new episodes kept in "
+        print(f"laxray: error: {exc}\n{plural(exc.computed, 'new episode')} kept in "
               f"{folder / 'episodes.jsonl'}; run the same command to resume", file=sys.stderr)
         return 1
     print(res.markdown)
-    print(f"computed {res.computed} episodes in {res.wall_time:.0f} s; results in {folder}/ "
-          "(episodes.jsonl, summary.csv, table.md, plot.png)")
+    print(f"computed {plural(res.computed, 'episode')} in {res.wall_time:.0f} s; results in "
+          f"{folder}/ (episodes.jsonl, summary.csv, table.md, plot.png)")
     return 0

@@ -1,4 +1,4 @@
-"""The ``laxray train-risk`` command (registered by :mod:`laxray.cli`)."""
+"""The ``laxray train-risk`` command: refit ``reveal``'s learned risk."""
 
 from __future__ import annotations
 
@@ -7,14 +7,14 @@ import math
 import sys
 from pathlib import Path
 
+from .common import CLIError, positive_int_arg, seed_arg
+
 DEFAULT_OUT = "risk.json"
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``train-risk`` to the ``laxray`` subcommands."""
-    from ..cli import _grid_count as _positive_int
-    from ..cli import _seed
-    from .risk import DEFAULT_COUNTS, DEFAULT_SEEDS, RiskSpec
+    from ..learn.risk import DEFAULT_COUNTS, DEFAULT_SEEDS, RiskSpec
 
     d = RiskSpec()
     p = sub.add_parser(
@@ -28,20 +28,20 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "defaults make the shipped model.")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.json",
                    help=f"model file to write (default {DEFAULT_OUT})")
-    p.add_argument("--seeds", type=_seed, nargs="+", default=list(DEFAULT_SEEDS), metavar="S",
+    p.add_argument("--seeds", type=seed_arg, nargs="+", default=list(DEFAULT_SEEDS), metavar="S",
                    help="root seeds of the scenes (default: "
                         f"{' '.join(map(str, DEFAULT_SEEDS))})")
-    p.add_argument("--counts", type=_positive_int, nargs="+", default=list(DEFAULT_COUNTS),
+    p.add_argument("--counts", type=positive_int_arg, nargs="+", default=list(DEFAULT_COUNTS),
                    metavar="N", help="occluder counts (default: "
                                      f"{' '.join(map(str, DEFAULT_COUNTS))})")
-    p.add_argument("--scenes", type=_positive_int, default=d.scenes, metavar="N",
+    p.add_argument("--scenes", type=positive_int_arg, default=d.scenes, metavar="N",
                    help="scenes per seed and count (default %(default)s)")
-    p.add_argument("--top", type=_positive_int, default=d.top, metavar="N",
+    p.add_argument("--top", type=positive_int_arg, default=d.top, metavar="N",
                    help="pushes tried per step (default %(default)s)")
-    p.add_argument("--depth", type=_positive_int, default=d.depth, metavar="N",
+    p.add_argument("--depth", type=positive_int_arg, default=d.depth, metavar="N",
                    help="the oracle's longest sequence (default %(default)s)")
     p.add_argument("--l2", type=float, default=1.0, help="weight penalty (default 1)")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--workers", type=positive_int_arg, default=None, metavar="N",
                    help="worker processes (default: all cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train_risk)
@@ -52,8 +52,7 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     """Label, fit, write, and say how well the model ranks held-out pushes."""
     import os
 
-    from ..cli import CLIError
-    from .risk import RiskSpec, train_risk
+    from ..learn.risk import RiskSpec, train_risk
 
     out = Path(args.out)
     if out.is_dir():
