@@ -216,6 +216,19 @@ def test_cli_prints_the_table(tmp_path: Path, capsys: pytest.CaptureFixture) -> 
     assert "| occluders | uniform |" in first and "computed 2 episodes" in first
     assert main(argv) == 0
     assert "computed 0 episodes" in capsys.readouterr().out
+    one = ["benchmark", "--policies", "uniform", "--counts", "2", "--scenes", "3", "--out",
+           str(out), "--workers", "1", "--no-progress"]
+    assert main(one) == 0
+    assert "computed 1 episode in" in capsys.readouterr().out
+
+
+def test_an_unknown_policy_lists_every_known_one(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture) -> None:
+    assert main(["benchmark", "--policies", "bogus", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    known = err.split("known: ", 1)[1]
+    for name in ("default", "dar", "uniform", "reveal", "der-N", "oracle"):
+        assert name in known
 
 
 @pytest.mark.parametrize(

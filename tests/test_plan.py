@@ -12,11 +12,11 @@ import pytest
 
 from laxray import generate_scene, render
 from laxray.cli import main
-from laxray.frames_io import depth_png_bytes, read_camera, read_depth, read_rgb, read_shelf
-from laxray.plan import PlanState, plan_step
 from laxray.render import visible_fraction
+from laxray.robot.frames_io import depth_png_bytes, read_camera, read_depth, read_rgb, read_shelf
+from laxray.robot.plan import PlanState, plan_step
+from laxray.robot.sensor import PRIMESENSE
 from laxray.scene import save_scene
-from laxray.sensor import PRIMESENSE
 from laxray.sim.physics import push
 
 WAYPOINTS = ["pre-insertion", "insertion", "push", "retract", "back-out", "home"]
@@ -84,7 +84,7 @@ def test_waypoints_in_the_robot_base_frame(frame: Path, tmp_path: Path,
     out = _run(_plan(frame, "--base-from-camera", str(tmp_path / "T.json"),
                      state=tmp_path / "s.npz"), capsys)
     assert out["waypoints_frame"] == "base"
-    from laxray.frames_io import read_pose
+    from laxray.robot.frames_io import read_pose
 
     m = read_pose(tmp_path / "T.json")
     cam_start = np.array(out["start"]["camera"])
@@ -133,7 +133,7 @@ def _corrupt(d: Path, what: str) -> None:
         (d / "depth.png").write_bytes(depth_png_bytes(np.full(shape, np.nan)))
     elif what == "colour":
         rgb = read_rgb(d / "rgb.png")
-        from laxray.frames_io import rgb_png_bytes
+        from laxray.robot.frames_io import rgb_png_bytes
 
         (d / "rgb.png").write_bytes(rgb_png_bytes(np.full_like(rgb, 128)))
     elif what == "unreadable":
@@ -193,3 +193,26 @@ def test_search_cli_with_noise(frame: Path, capsys: pytest.CaptureFixture) -> No
                  "--max-steps", "3", "--json"]) == 0
     ep = json.loads(capsys.readouterr().out)
     assert ep["meta"]["noise"]["baseline"] == PRIMESENSE.baseline
+
+
+@pytest.mark.parametrize("content", [
+    b"\x93NUMPY garbage that is no archive",  # random bytes
+    b"PK\x03\x04 a zip header and nothing else",  # a damaged archive
+    "pickled",  # an archive with Python objects in it
+    "foreign",  # an archive without the state's arrays
+])
+def test_a_bad_state_file_is_named(content, frame: Path, tmp_path: Path,
+                                   capsys: pytest.CaptureFixture) -> None:
+    state = tmp_path / "state.npz"
+    if content == "pickled":
+        np.savez(state, meta=np.array([{"a": 1}], dtype=object))
+    elif content == "foreign":
+        np.savez(state, x=np.zeros(3))
+    else:
+        state.write_bytes(content)
+    before = state.read_bytes()
+    assert main(_plan(frame, state=state)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"laxray: error: state {state}: not a laxray plan state")
+    assert "--reset" in err and "allow_pickle" not in err and "Traceback" not in err
+    assert state.read_bytes() == before  # left as it was

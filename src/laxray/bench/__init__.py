@@ -34,6 +34,10 @@ __all__ = ["BenchmarkResult", "Cell", "DEFAULT_POLICIES", "EpisodeFailed", "Inte
            "scene_seed"]
 
 
+#: What the progress bar says until the first episode is in.
+STARTING = "benchmark: starting workers (loading and compiling kernels, building pose tables)"
+
+
 @dataclass
 class BenchmarkResult:
     """What :func:`benchmark` computed and wrote."""
@@ -83,11 +87,15 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
     if progress and todo:
         from tqdm import tqdm
 
+        # the first episodes wait for each worker to load and compile its kernels and build
+        # its pose tables (some seconds): say so rather than sit at 0
         bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), unit="episode",
-                   desc="benchmark", dynamic_ncols=True)
+                   desc=STARTING, dynamic_ncols=True)
 
     def tick(rec: dict) -> None:
         if bar is not None:
+            if bar.desc != "benchmark":
+                bar.set_description_str("benchmark", refresh=False)
             bar.update(1)
             bar.set_postfix_str(f"{rec['policy']} {rec['occluders']} occ.", refresh=False)
 

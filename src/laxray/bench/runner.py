@@ -9,10 +9,12 @@ resumed by the same command.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
+import signal
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass
 from types import ModuleType
@@ -46,7 +48,7 @@ class Task:
     root_seed: int
     max_steps: int = 10
     success_at: float = 0.9
-    noise: str = ""  # sensor model: "" for none, "primesense" for laxray.sensor.PRIMESENSE
+    noise: str = ""  # sensor model: "" for none, "primesense" for laxray.robot.sensor.PRIMESENSE
 
     @property
     def key(self) -> str:
@@ -65,7 +67,7 @@ def make_tasks(policies: Sequence[str], counts: Sequence[int], scenes: int, seed
                success_at: float = 0.9, noise: str = "") -> list[Task]:
     """Every (policy, count, index) task, scene index first so partial runs stay balanced.
 
-    ``noise``: ``""`` (none) or ``"primesense"`` (:data:`laxray.sensor.PRIMESENSE`); the
+    ``noise``: ``""`` (none) or ``"primesense"`` (:data:`laxray.robot.sensor.PRIMESENSE`); the
     oracle sees the true scene and runs without.
     """
     if noise not in NOISE_MODELS:
@@ -89,7 +91,7 @@ def run_task(task: Task) -> dict[str, Any]:
     else:
         noise = None
         if task.noise:
-            from ..sensor import PRIMESENSE
+            from ..robot.sensor import PRIMESENSE
 
             noise = PRIMESENSE
         ep = search(scene, task.policy, task.perception, task.max_steps, task.success_at,
@@ -106,6 +108,19 @@ def run_task(task: Task) -> dict[str, Any]:
         wall_time=time.perf_counter() - t0, host=platform.node(), pid=os.getpid(),
     )
     return rec
+
+
+def caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` comes from a KeyboardInterrupt somewhere along its chain (Ctrl-C while a
+    numba kernel runs surfaces as a ``SystemError`` whose context is the interrupt)."""
+    seen = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, KeyboardInterrupt):
+            return True
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return False
 
 
 class Interrupted(Exception):
@@ -160,6 +175,8 @@ def run(tasks: Sequence[Task], store: ResultStore, workers: int = 1, backend: st
                 try:
                     rec = run_task(t)
                 except Exception as exc:
+                    if caused_by_interrupt(exc):  # Ctrl-C inside a compiled kernel
+                        raise KeyboardInterrupt from None
                     raise EpisodeFailed(t, exc, n) from exc
                 store.append(rec)
                 n += 1
@@ -171,10 +188,35 @@ def run(tasks: Sequence[Task], store: ResultStore, workers: int = 1, backend: st
     return _run_pool(todo, store, workers, progress)
 
 
+def _ignore_interrupts() -> None:
+    """Worker initialiser: Ctrl-C is the driving process's to handle (it stops the workers),
+    so a worker never prints a traceback of its own."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """A local process pool that Ctrl-C (or any failure) stops at once: its workers ignore
+    SIGINT and are terminated when the block raises, so no worker prints a traceback and
+    nothing waits for queued work."""
+    ex = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    try:
+        yield ex
+    except BaseException:
+        _stop(ex)
+        raise
+    ex.shutdown(wait=True)
+
+
 def _run_pool(todo: list[Task], store: ResultStore, workers: int,
               progress: Callable[[dict[str, Any]], None] | None) -> int:
+    with worker_pool(workers) as ex:  # an interrupt or a failure stops the workers
+        return _drive_pool(ex, todo, store, workers, progress)
+
+
+def _drive_pool(ex: ProcessPoolExecutor, todo: list[Task], store: ResultStore, workers: int,
+                progress: Callable[[dict[str, Any]], None] | None) -> int:
     n = 0
-    ex = ProcessPoolExecutor(max_workers=workers)
     try:
         queue = list(reversed(todo))
         running: dict = {}
@@ -199,23 +241,23 @@ def _run_pool(todo: list[Task], store: ResultStore, workers: int,
             if failed:
                 raise EpisodeFailed(failed[0], failed[1], n) from failed[1]
     except KeyboardInterrupt:
-        ex.shutdown(wait=False, cancel_futures=True)
-        _kill_workers(ex)
         raise Interrupted(n) from None
-    except BaseException:
-        ex.shutdown(wait=False, cancel_futures=True)
-        _kill_workers(ex)
-        raise
-    ex.shutdown(wait=True)
     return n
 
 
-def _kill_workers(ex: ProcessPoolExecutor) -> None:
-    for p in list(getattr(ex, "_processes", {}).values()):
+def _stop(ex: ProcessPoolExecutor) -> None:
+    """Stop a pool at once: its workers are terminated, their queued tasks dropped."""
+    # shutdown() forgets the worker processes (it sets _processes to None): take them first
+    processes = list((getattr(ex, "_processes", None) or {}).values())
+    for p in processes:
         try:
             p.terminate()
         except Exception:  # noqa: BLE001 - best effort on the way out
             pass
+    try:
+        ex.shutdown(wait=False, cancel_futures=True)
+    except Exception:  # noqa: BLE001 - a broken pool is being left anyway
+        pass
 
 
 def ray_available() -> bool:

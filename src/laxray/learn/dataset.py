@@ -132,7 +132,7 @@ def _shard_job(args: tuple[DatasetSpec, int]) -> tuple[int, bytes]:
     return k, build_shard(spec, k)
 
 
-def _check_existing(folder: Path, spec: DatasetSpec) -> dict[str, Any] | None:
+def check_existing(folder: Path, spec: DatasetSpec) -> dict[str, Any] | None:
     path = folder / "manifest.json"
     if not path.exists():
         return None
@@ -173,7 +173,7 @@ def make_dataset(out: str | os.PathLike, spec: DatasetSpec, workers: int = 1,
 
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    old = _check_existing(folder, spec)
+    old = check_existing(folder, spec)
     done = {s["file"]: s for s in (old or {}).get("shards", [])}
     todo = [k for k in range(spec.shards) if spec.shard_name(k) not in done
             or not (folder / spec.shard_name(k)).exists()]
@@ -199,18 +199,23 @@ def make_dataset(out: str | os.PathLike, spec: DatasetSpec, workers: int = 1,
         ray = start_ray(address)
         remote = ray.remote(_shard_job)
         refs = [remote.remote((spec, k)) for k in todo]
-        while refs:
-            ready, refs = ray.wait(refs, num_returns=1)
-            finish(*ray.get(ready[0]))
+        try:
+            while refs:
+                ready, refs = ray.wait(refs, num_returns=1)
+                finish(*ray.get(ready[0]))
+        except BaseException:  # Ctrl-C or a failed shard: the rest is not wanted now
+            for r in refs:
+                ray.cancel(r, force=True)
+            raise
     elif backend != "local":
         raise ValueError(f"unknown backend {backend!r} (use local or ray)")
     elif workers <= 1 or len(todo) <= 1:
         for k in todo:
             finish(k, build_shard(spec, k))
     else:
-        from concurrent.futures import ProcessPoolExecutor
+        from ..bench.runner import worker_pool
 
-        with ProcessPoolExecutor(max_workers=workers) as ex:
+        with worker_pool(workers) as ex:  # Ctrl-C stops the workers at once
             for k, data in ex.map(_shard_job, [(spec, k) for k in todo]):
                 finish(k, data)
     return _write_manifest(folder, spec, records, command)
