@@ -32,7 +32,7 @@ import numpy as np
 from ..perception.belief import Belief, Perception
 from ..policy.actions import Action
 from ..policy.base import Policy, make_policy
-from .shelf import DIRECTIONS, MAX_SLOTS, observation_from_dict, slot_labels
+from .spaces import DIRECTIONS, MAX_SLOTS, observation_from_dict, slot_labels
 
 KINDS = ("discrete", "continuous")
 

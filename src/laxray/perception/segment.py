@@ -58,11 +58,12 @@ import math
 
 import numba as nb
 import numpy as np
-from scipy import ndimage
 
 from ..camera import Camera
 from ..render import background
 from ..scene import Shelf
+from .colour import DEFAULT_TARGET_HUE, detect_target, rgb_to_hsv
+from .segment_quality import match_labels, segmentation_iou
 
 __all__ = [
     "DEFAULT_TARGET_HUE",
@@ -72,9 +73,6 @@ __all__ = [
     "segment_depth",
     "segmentation_iou",
 ]
-
-#: Hue range (degrees) of the default target colour: the simulator's green, hue 128.
-DEFAULT_TARGET_HUE = (95.0, 160.0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -512,173 +510,3 @@ def segment_depth(depth: np.ndarray, camera: Camera, shelf: Shelf, *,
     return _segment(d, fg, valid, float(concavity_tol), float(jump_rel), float(jump_max),
                     float(noise), int(seed_size), float(grow_max), int(min_size),
                     float(merge_max))
-
-
-# ---------------------------------------------------------------------------------------------
-# scoring
-
-
-def _check_pair(pred: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    p = np.asarray(pred)
-    t = np.asarray(truth)
-    if p.shape != t.shape or p.ndim != 2:
-        raise ValueError(f"pred and truth must be 2-D label images of the same shape, got "
-                         f"{p.shape} and {t.shape}")
-    for name, a in (("pred", p), ("truth", t)):
-        if a.dtype.kind not in "iub":
-            raise ValueError(f"{name} must hold integer labels, got dtype {a.dtype}")
-        if a.size and a.min() < 0:
-            raise ValueError(f"{name} labels must be >= 0")
-    return p.astype(np.int64, copy=False), t.astype(np.int64, copy=False)
-
-
-def match_labels(pred: np.ndarray, truth: np.ndarray, min_pixels: int = 20,
-                 ) -> dict[int, tuple[int, float]]:
-    """For every body visible in the ground truth, the predicted region that fits it best.
-
-    Parameters
-    ----------
-    pred : numpy.ndarray
-        ``(h, w)`` predicted labels, 0 = background.
-    truth : numpy.ndarray
-        ``(h, w)`` ground-truth body ids, 0 = shelf.
-    min_pixels : int, default 20
-        A body counts as visible when it has at least this many pixels in ``truth``.
-
-    Returns
-    -------
-    dict
-        ``{body id: (predicted label, IoU)}``, the predicted region (label > 0) of highest IoU
-        with the body; ``(0, 0.0)`` when no region overlaps it. Several bodies may match the
-        same region (that region then scores low against each of them).
-    """
-    p, t = _check_pair(pred, truth)
-    np_, nt = int(p.max(initial=0)) + 1, int(t.max(initial=0)) + 1
-    inter = np.bincount((t * np_ + p).ravel(), minlength=nt * np_).reshape(nt, np_)
-    t_area = inter.sum(axis=1)
-    p_area = inter.sum(axis=0)
-    out: dict[int, tuple[int, float]] = {}
-    for body in range(1, nt):
-        if t_area[body] < min_pixels:
-            continue
-        row = inter[body, 1:]
-        if row.size == 0 or row.max() == 0:
-            out[body] = (0, 0.0)
-            continue
-        iou = row / (t_area[body] + p_area[1:] - row)
-        k = int(np.argmax(iou))
-        out[body] = (k + 1, float(iou[k]))
-    return out
-
-
-def segmentation_iou(pred: np.ndarray, truth: np.ndarray, min_pixels: int = 20,
-                     ) -> tuple[float, dict[int, float]]:
-    """Mean IoU over the visible bodies of the best-matching predicted region.
-
-    Parameters
-    ----------
-    pred, truth, min_pixels
-        As :func:`match_labels`.
-
-    Returns
-    -------
-    mean_iou : float
-        Mean over visible bodies; NaN when no body is visible.
-    per_body : dict
-        ``{body id: IoU}``.
-    """
-    per_body = {body: iou for body, (_, iou) in match_labels(pred, truth, min_pixels).items()}
-    mean = float(np.mean(list(per_body.values()))) if per_body else math.nan
-    return mean, per_body
-
-
-# ---------------------------------------------------------------------------------------------
-# colour target detection
-
-
-def rgb_to_hsv(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Hue (degrees, [0, 360)), saturation and value ([0, 1]) of an RGB image.
-
-    Parameters
-    ----------
-    rgb : numpy.ndarray
-        ``(..., 3)`` uint8 (0-255) or float in [0, 1].
-
-    Returns
-    -------
-    hue, saturation, value : numpy.ndarray
-        float64 arrays of shape ``rgb.shape[:-1]``; hue is 0 where the pixel is grey.
-    """
-    a = np.asarray(rgb)
-    if a.ndim < 1 or a.shape[-1] != 3:
-        raise ValueError(f"rgb must have 3 channels in its last axis, got shape {a.shape}")
-    if a.dtype.kind not in "fiu":
-        raise ValueError(f"rgb must be numeric, got dtype {a.dtype}")
-    x = a.astype(np.float64) / 255.0 if a.dtype.kind in "iu" else a.astype(np.float64)
-    r, g, b = x[..., 0], x[..., 1], x[..., 2]
-    mx = np.max(x, axis=-1)
-    mn = np.min(x, axis=-1)
-    delta = mx - mn
-    safe = np.where(delta > 0, delta, 1.0)
-    hue = np.where(mx == r, ((g - b) / safe) % 6.0,
-                   np.where(mx == g, (b - r) / safe + 2.0, (r - g) / safe + 4.0))
-    hue = np.where(delta > 0, 60.0 * hue, 0.0) % 360.0
-    sat = np.where(mx > 0, delta / np.where(mx > 0, mx, 1.0), 0.0)
-    return hue, sat, mx
-
-
-def detect_target(rgb: np.ndarray, hue: tuple[float, float] = DEFAULT_TARGET_HUE,
-                  min_saturation: float = 0.4, min_value: float = 0.08,
-                  min_pixels: int = 10) -> np.ndarray:
-    """Mask of the target's visible pixels by colour thresholds in HSV.
-
-    Parameters
-    ----------
-    rgb : numpy.ndarray
-        ``(h, w, 3)`` uint8 colour image.
-    hue : tuple of float, default (95, 160)
-        Accepted hue range ``(lo, hi)`` in degrees; ``lo > hi`` wraps through 0 (e.g.
-        ``(340, 20)`` for red). The default is green around the simulator's target (hue 128).
-    min_saturation : float, default 0.4
-        Smallest saturation accepted, in [0, 1]; the wooden shelf is about 0.2, the target 0.79.
-    min_value : float, default 0.08
-        Smallest value (brightness) accepted, in [0, 1]; the target in the deepest simulated
-        shade is about 0.22.
-    min_pixels : int, default 10
-        Connected components (8-connected) smaller than this are removed as speckle; 1 keeps
-        everything.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(h, w)`` bool mask.
-    """
-    a = np.asarray(rgb)
-    if a.ndim != 3 or a.shape[-1] != 3:
-        raise ValueError(f"rgb must be an (h, w, 3) image, got shape {a.shape}")
-    try:
-        lo, hi = (float(h) for h in hue)
-    except (TypeError, ValueError):
-        raise ValueError(f"hue must be a pair of degrees (lo, hi), got {hue!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise ValueError(f"hue bounds must be finite, got {hue!r}")
-    for name, v in (("min_saturation", min_saturation), ("min_value", min_value)):
-        if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
-            raise ValueError(f"{name} must be in [0, 1], got {v!r}")
-    if isinstance(min_pixels, bool) or not isinstance(min_pixels, int | np.integer) \
-            or min_pixels < 1:
-        raise ValueError(f"min_pixels must be an integer >= 1, got {min_pixels!r}")
-    h, s, v = rgb_to_hsv(a)
-    if hi - lo >= 360.0:
-        in_hue = np.ones(h.shape, dtype=bool)
-    else:
-        lo, hi = lo % 360.0, hi % 360.0  # (300, 360) -> (300, 0): wraps, as it should
-        in_hue = (h >= lo) & (h <= hi) if lo <= hi else (h >= lo) | (h <= hi)
-    mask = in_hue & (s >= min_saturation) & (v >= min_value)
-    if min_pixels > 1 and mask.any():
-        lab, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
-        sizes = np.bincount(lab.ravel(), minlength=n + 1)
-        keep = sizes >= min_pixels
-        keep[0] = False
-        mask = keep[lab]
-    return mask
