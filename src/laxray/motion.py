@@ -35,10 +35,65 @@ class Waypoint:
     point: np.ndarray
 
 
+@dataclass(frozen=True)
+class BladePath:
+    """One push as the blade's motion.
+
+    Attributes
+    ----------
+    start : tuple of float
+        Blade tip start ``(x, y)`` in the shelf frame (the ``insertion`` point).
+    direction : str
+        ``"left"`` (-x) or ``"right"`` (+x).
+    distance : float
+        Blade travel along the push, metres (exactly as the policy planned it).
+    mid_height : float
+        Height of the path (the blade's mid-height above the floor).
+    standoff : float
+        How far in front of the open face (``y = -standoff``) the blade turns into its lane.
+    home : tuple of float or None
+        Home position in the shelf frame (default ``(0, -standoff, mid_height)``).
+    """
+
+    start: tuple[float, float]
+    direction: str
+    distance: float
+    mid_height: float
+    standoff: float = DEFAULT_STANDOFF
+    home: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.direction not in ("left", "right"):
+            raise ValueError(f"push direction must be 'left' or 'right', got "
+                             f"{self.direction!r}")
+        if not (np.isfinite(self.distance) and self.distance >= 0):
+            raise ValueError(f"push distance must be a non-negative number, got "
+                             f"{self.distance!r}")
+
+    @property
+    def sign(self) -> float:
+        """-1 for left, +1 for right."""
+        return -1.0 if self.direction == "left" else 1.0
+
+    @property
+    def waypoints(self) -> list[Waypoint]:
+        """``pre-insertion``, ``insertion`` (the push's start), ``push`` (its end), ``retract``
+        (back to the start), ``back-out`` (the pre-insertion point again), ``home``."""
+        z = float(self.mid_height)
+        x, y = float(self.start[0]), float(self.start[1])
+        home = np.array([0.0, -self.standoff, z]) if self.home is None else \
+            np.asarray(self.home, float)
+        pre = np.array([x, min(float(home[1]), -self.standoff), z])
+        first = np.array([x, y, z])
+        end = np.array([x + self.sign * self.distance, y, z])
+        points = (pre, first, end, first, pre, home)
+        return [Waypoint(n, p) for n, p in zip(WAYPOINT_NAMES, points, strict=True)]
+
+
 def blade_path(start: tuple[float, float], direction: str, distance: float, *,
                mid_height: float, standoff: float = DEFAULT_STANDOFF,
-               home: np.ndarray | None = None) -> list[Waypoint]:
-    """The blade's path for one push.
+               home: np.ndarray | None = None) -> BladePath:
+    """The blade's path for one push (:class:`BladePath`; its ``waypoints`` are the points).
 
     Parameters
     ----------
@@ -54,45 +109,7 @@ def blade_path(start: tuple[float, float], direction: str, distance: float, *,
         How far in front of the open face (``y = -standoff``) the blade turns into its lane.
     home : numpy.ndarray, optional
         Home position in the shelf frame (default ``(0, -standoff, mid_height)``).
-
-    Returns
-    -------
-    list of Waypoint
-        ``pre-insertion``, ``insertion`` (the push's start), ``push`` (its end), ``retract``
-        (back to the start), ``back-out`` (the pre-insertion point again), ``home``.
     """
-    if direction not in ("left", "right"):
-        raise ValueError(f"push direction must be 'left' or 'right', got {direction!r}")
-    if not (np.isfinite(distance) and distance >= 0):
-        raise ValueError(f"push distance must be a non-negative number, got {distance!r}")
-    sign = -1.0 if direction == "left" else 1.0
-    z = float(mid_height)
-    x, y = float(start[0]), float(start[1])
-    home_pt = np.array([0.0, -standoff, z]) if home is None else np.asarray(home, float)
-    pre = np.array([x, min(float(home_pt[1]), -standoff), z])
-    first = np.array([x, y, z])
-    end = np.array([x + sign * distance, y, z])
-    points = (pre, first, end, first, pre, home_pt)
-    return [Waypoint(n, p) for n, p in zip(WAYPOINT_NAMES, points, strict=True)]
-
-
-def push_of_path(path: list[Waypoint]) -> tuple[tuple[float, float], str, float]:
-    """The push a path executes: ``(start, direction, distance)``.
-
-    Raises
-    ------
-    ValueError
-        When the path is not one :func:`blade_path` makes (a lane along +y to the start, then
-        a move along x).
-    """
-    names = tuple(w.name for w in path)
-    if names != WAYPOINT_NAMES:
-        raise ValueError(f"a push path has the points {', '.join(WAYPOINT_NAMES)}; got "
-                         f"{', '.join(names) or 'none'}")
-    pre, first, end = (np.asarray(w.point, float) for w in path[:3])
-    if abs(pre[0] - first[0]) > 1e-9 or pre[1] > first[1]:
-        raise ValueError("the blade must enter along +y from in front of its start point")
-    if abs(end[1] - first[1]) > 1e-9:
-        raise ValueError("a push moves the blade along x only")
-    dx = float(end[0] - first[0])
-    return (float(first[0]), float(first[1])), ("left" if dx < 0 else "right"), abs(dx)
+    return BladePath((float(start[0]), float(start[1])), direction, float(distance),
+                     float(mid_height), float(standoff),
+                     None if home is None else tuple(float(v) for v in home))

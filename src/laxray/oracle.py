@@ -14,10 +14,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from .motion import blade_path
 from .render import visible_fraction
 from .scene import Scene
-from .search import Episode, StepRecord
+from .search import Episode, StepRecord, physics_record
 from .sim.physics import Blade, push
+from .sim.world import World, make_world
 
 ORACLE_NAME = "oracle"
 
@@ -87,12 +89,20 @@ def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 2
 
 def oracle_search(scene: Scene, max_steps: int = 10, success: float = 0.9,
                   max_depth: int = 4, budget: int = 20000,
-                  blade: Blade | None = None) -> Episode:
-    """Run the oracle's plan as an episode record (policy name ``"oracle"``).
+                  blade: Blade | None = None, world: str | World = "foss",
+                  world_seed: int = 0) -> Episode:
+    """Run the oracle as an episode record (policy name ``"oracle"``).
 
-    The planning time is reported as the first step's decision time.
+    In FOSS the plan found from the true scene is executed as it is (the planning time is the
+    first step's decision time). In another world (``"mujoco"``) the oracle plans in FOSS from
+    the world's true state, executes the plan's first push there as the blade's path FOSS
+    predicts for it, and plans again from what the world then holds, until the target is
+    revealed, no plan is found or ``max_steps`` pushes are spent.
     """
     blade = blade or Blade()
+    if not (isinstance(world, str) and world.lower() == "foss"):
+        return _oracle_in_world(scene, make_world(world), max_steps, success, max_depth,
+                                budget, blade, world_seed)
     t0 = time.perf_counter()
     steps = plan(scene, success, min(max_depth, max_steps), budget, blade=blade)
     dt = time.perf_counter() - t0
@@ -115,4 +125,39 @@ def oracle_search(scene: Scene, max_steps: int = 10, success: float = 0.9,
     ep.success = visible_fraction(s) >= success
     ep.end = "revealed" if ep.success else "budget"
     ep.meta["planning_time"] = dt
+    return ep
+
+
+def _oracle_in_world(scene: Scene, w: World, max_steps: int, success: float, max_depth: int,
+                     budget: int, blade: Blade, world_seed: int) -> Episode:
+    w.reset(scene, seed=world_seed)
+    truth = w.truth()
+    ep = Episode(False, 0, [], [], "budget", truth.visible_fraction, float("nan"), ORACLE_NAME,
+                 "ground truth", meta={"world": w.describe(), "planning_time": 0.0})
+    mid_height = blade.z + 0.5 * blade.height
+    while truth.visible_fraction < success and ep.steps < max_steps:
+        t0 = time.perf_counter()
+        steps = plan(truth.scene, success, min(max_depth, max_steps - ep.steps), budget,
+                     blade=blade)
+        dt = time.perf_counter() - t0
+        ep.meta["planning_time"] += dt
+        if not steps:
+            ep.end = "not-found"
+            break
+        p = steps[0]
+        # the blade's start and travel as FOSS predicts them for this push
+        _, r = push(truth.scene, p.body, p.direction, p.distance, blade=blade)
+        out = w.execute(blade_path(r.start, p.direction, r.distance, mid_height=mid_height))
+        truth = w.truth()
+        act = {"body": p.body, "direction": p.direction, "distance": p.distance,
+               "start": list(r.start)}
+        ep.actions.append(act)
+        ep.records.append(StepRecord(act, out.distance, list(out.moved), out.stopped_by,
+                                     truth.visible_fraction, float("nan"), dt,
+                                     physics_record(out)))
+        ep.steps += 1
+    ep.success = truth.visible_fraction >= success
+    if ep.success:
+        ep.end = "revealed"
+    w.close()
     return ep

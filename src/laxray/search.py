@@ -1,8 +1,10 @@
 """The search loop: observe -> perceive -> decide -> push, until the target is revealed.
 
-This is the one place where the ground truth and the robot's view meet: the loop renders the
-scene, hands the policy and perception only :meth:`Observation.without_truth`, executes the
-chosen push in FOSS, and scores success with the scene's true visible fraction.
+This is the one place where the ground truth and the robot's view meet: the loop asks the
+world (:mod:`laxray.sim.world`: FOSS by default, or MuJoCo) for a camera frame, hands
+perception and the policy only :meth:`Observation.without_truth`, has the world execute the
+chosen push as the blade's path (:func:`laxray.motion.blade_path`, the waypoints a robot gets
+from ``laxray plan``), and scores success with the world's true visible fraction.
 """
 
 from __future__ import annotations
@@ -13,18 +15,19 @@ from typing import Any
 
 import numpy as np
 
+from .motion import blade_path
 from .observation import Observation
 from .perception.belief import Perception
 from .perception.factory import PERCEPTIONS, make_perception
 from .perception.frame import robot_view
 from .policy.actions import Action
 from .policy.base import Policy, make_policy
-from .render import render, visible_fraction
+from .robot.sensor import SensorNoise
 from .scene import Scene
+from .sim.physics import Blade
+from .sim.world import FossWorld, Outcome, World, make_world
 
 __all__ = ["PERCEPTIONS", "Episode", "StepRecord", "make_perception", "search"]
-from .robot.sensor import SensorNoise
-from .sim.physics import Blade, push
 
 
 @dataclass
@@ -38,6 +41,8 @@ class StepRecord:
     visible_fraction: float
     entropy: float
     decision_time: float
+    #: What a physical world measured (drift, turn, toppled, target shift); empty in FOSS.
+    physics: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -86,10 +91,17 @@ class Episode:
         return asdict(self)
 
 
+def physics_record(out: Outcome) -> dict[str, Any]:
+    """What a physical world measured of a push, as a step record keeps it."""
+    d = out.to_dict()
+    return {k: d[k] for k in ("shift", "drift", "turn", "toppled", "target_shift")}
+
+
 def search(scene: Scene, policy: str | Policy = "default", perception: str | Perception = "exact",
            max_steps: int = 10, success: float = 0.9, fusion: str = "min",
            blade: Blade | None = None, weights: str | None = None,
-           noise: SensorNoise | None = None, noise_seed: int = 0) -> Episode:
+           noise: SensorNoise | None = None, noise_seed: int = 0,
+           world: str | World = "foss", world_seed: int = 0) -> Episode:
     """Search for the target by pushing occluders.
 
     Parameters
@@ -109,7 +121,8 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
     fusion : {"min", "poses"}
         History fusion for the named perception.
     blade : Blade, optional
-        The simulated blade.
+        The blade of the default FOSS world (its mid-height is the height of the blade path
+        in any world).
     weights : str, optional
         Weights file for ``perception="learned"`` (default: the shipped network).
     noise : SensorNoise, optional
@@ -120,6 +133,12 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
         perceptions then accept missing readings.
     noise_seed : int
         Seed of the sensor noise (with ``noise``): the same seed gives the same frames.
+    world : str or World
+        Where the pushes happen and are judged: ``"foss"`` (the default, the first-order world
+        the policies also plan with), ``"mujoco"`` (contact physics; ``laxray[mujoco]``) or a
+        :class:`~laxray.sim.world.World`.
+    world_seed : int
+        What the world draws per episode (e.g. friction from a range).
 
     Returns
     -------
@@ -133,25 +152,31 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
     perc = make_perception(perception, fusion, weights, allow_missing=noise is not None)
     pol.reset(perc)
     blade = blade or Blade()
+    w = FossWorld(blade) if isinstance(world, str) and world.lower() == "foss" else \
+        make_world(world)
+    w.reset(scene, seed=world_seed)
+    mid_height = blade.z + 0.5 * blade.height
     rng = np.random.default_rng([int(noise_seed), 7])
 
-    def observe(scene: Scene) -> Observation:
-        obs = render(scene)
+    def observe() -> Observation:
+        obs = w.observe()
         if noise is None:
             return obs.without_truth()
         return robot_view(noise.apply_to_observation(obs, rng), noise.effective_sigma)
 
-    vf = visible_fraction(scene)
-    obs = observe(scene)
+    vf = w.truth().visible_fraction
+    obs = observe()
     belief = perc.update(obs)
     episode = Episode(False, 0, [], [], "budget", vf, belief.entropy, pol.name,
                       perception if isinstance(perception, str)
                       else getattr(perception, "name", type(perception).__name__))
     if noise is not None:
         episode.meta["noise"] = noise.to_dict()
+    if w.name != "foss":
+        episode.meta["world"] = w.describe()
     if vf >= success:
         episode.success, episode.end = True, "revealed"
-        return episode
+        max_steps = 0
     for _ in range(max_steps):
         t0 = time.perf_counter()
         action: Action | None = pol.decide(obs, belief)
@@ -159,16 +184,19 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
         if action is None:
             episode.end = "no-action"
             break
-        scene, result = push(scene, None, action.direction, action.distance, blade=blade,
-                             start=action.start)
-        vf = visible_fraction(scene)
-        obs = observe(scene)
+        out = w.execute(blade_path(action.start, action.direction, action.distance,
+                                   mid_height=mid_height))
+        vf = w.truth().visible_fraction
+        obs = observe()
         belief = perc.update(obs, belief)
         episode.steps += 1
         episode.actions.append(action.to_dict())
-        episode.records.append(StepRecord(action.to_dict(), result.distance, list(result.moved),
-                                          result.stopped_by, vf, belief.entropy, dt))
+        episode.records.append(StepRecord(action.to_dict(), out.distance, list(out.moved),
+                                          out.stopped_by, vf, belief.entropy, dt,
+                                          {} if w.name == "foss" else physics_record(out)))
         if vf >= success:
             episode.success, episode.end = True, "revealed"
             break
+    if w is not world:
+        w.close()  # a world this made (a world object given stays the caller's)
     return episode

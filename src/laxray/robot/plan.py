@@ -155,7 +155,7 @@ def waypoints(action: Action, blade: BladeSpec = DEFAULT_BLADE,
     """
     path = blade_path(action.start, action.direction, action.distance,
                       mid_height=blade.z + 0.5 * blade.height, standoff=standoff, home=home)
-    return [(w.name, w.point) for w in path]
+    return [(w.name, w.point) for w in path.waypoints]
 
 
 def _visible_estimate(obs, table, mask_pixels: int) -> float | None:

@@ -13,11 +13,11 @@ Policies and perception never import this module: the search loop does.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..motion import Waypoint, push_of_path
+from ..motion import BladePath
 from ..observation import Observation
 from ..render import render, visible_fraction
 from ..scene import Scene
@@ -115,8 +115,8 @@ class World(ABC):
         amodal mask, which the search loop drops before perception sees it)."""
 
     @abstractmethod
-    def execute(self, path: Sequence[Waypoint]) -> Outcome:
-        """Move the blade along ``path`` (:func:`laxray.motion.blade_path`)."""
+    def execute(self, path: BladePath) -> Outcome:
+        """Move the blade along ``path.waypoints`` (:func:`laxray.motion.blade_path`)."""
 
     @abstractmethod
     def truth(self) -> Truth:
@@ -159,10 +159,10 @@ class FossWorld(World):
     def observe(self) -> Observation:
         return render(self.scene)
 
-    def execute(self, path: Sequence[Waypoint]) -> Outcome:
-        start, direction, distance = push_of_path(list(path))
-        scene, result = push(self.scene, None, direction, distance, blade=self.blade,
-                             start=start)
+    def execute(self, path: BladePath) -> Outcome:
+        # first order: the blade's way in is checked, the push is the insertion -> push move
+        scene, result = push(self.scene, None, path.direction, path.distance, blade=self.blade,
+                             start=path.start)
         moved = tuple(result.moved)
         before = self.scene
         shift = {}
