@@ -289,3 +289,46 @@ def test_markdown_layout() -> None:
     assert table[("dar", 2)].mean_steps == 2.0  # steps over successful episodes only
     md = markdown(table, ["dar"], [2])
     assert "| 2 | 50.0 % (2.00 +- 0.00) |" in md
+
+
+def test_worlds_never_mix_in_one_folder(tmp_path: Path) -> None:
+    from laxray.bench import check_folder
+    from laxray.bench.store import episode_key
+    from laxray.sim.world import parse_world_spec, world_spec
+
+    out = tmp_path / "foss"
+    res = benchmark(out, ["dar"], [2], 1, workers=1, progress=False)
+    assert res.computed == 1
+    check_folder(out, "")  # the same world: fine
+    spec = world_spec("mujoco", friction=0.3)
+    assert spec == "mujoco:friction=0.3"
+    assert parse_world_spec(spec) == ("mujoco", {"friction": 0.3})
+    assert parse_world_spec(world_spec("mujoco", friction_range=(0.15, 0.6))) == \
+        ("mujoco", {"friction_range": (0.15, 0.6)})
+    with pytest.raises(ValueError, match="another world .*foss.*give another --out"):
+        check_folder(out, spec)
+    with pytest.raises(ValueError, match="another world"):
+        benchmark(out, ["dar"], [2], 1, workers=1, progress=False, world=spec)
+    rec = next(iter(ResultStore(out).records()))
+    assert "world" not in rec  # FOSS records keep their old form and key
+    assert episode_key({**rec, "world": spec}) != episode_key(rec)
+    assert "- world: foss" in (out / "table.md").read_text()
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    (["--friction", "0.3"], "are for --world mujoco"),
+    (["--friction-range", "0.2", "0.6"], "are for --world mujoco"),
+    (["--world", "mujoco", "--friction", "0.3", "--friction-range", "0.2", "0.6"],
+     "either --friction or --friction-range"),
+    (["--world", "mujoco", "--friction-range", "0.6", "0.2"], "LO must not exceed HI"),
+    (["--world", "mujoco", "--friction", "-1"], "positive"),
+    (["--world", "bullet"], "invalid choice"),
+])
+def test_bad_world_options_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture, args,
+                                  fragment) -> None:
+    out = tmp_path / "never"
+    assert main(["benchmark", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err
+    assert len([s for s in err.splitlines() if s.startswith("laxray: error")]) == 1
+    assert not out.exists()

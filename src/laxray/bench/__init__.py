@@ -26,7 +26,7 @@ from .runner import (
     run_task,
     scene_seed,
 )
-from .store import ResultStore
+from .store import EPISODES, ResultStore, run_key
 
 __all__ = ["BenchmarkResult", "Cell", "DEFAULT_POLICIES", "EpisodeFailed", "Interrupted",
            "PAPER_COUNTS", "PAPER_POLICIES", "PAPER_SCENES", "QUICK_SCENES", "ResultStore",
@@ -36,6 +36,27 @@ __all__ = ["BenchmarkResult", "Cell", "DEFAULT_POLICIES", "EpisodeFailed", "Inte
 
 #: What the progress bar says until the first episode is in.
 STARTING = "benchmark: starting workers (loading and compiling kernels, building pose tables)"
+
+
+def world_label(world: str) -> str:
+    """How a table's header names a world spec."""
+    if not world:
+        return "foss (first-order, frictionless; the policies' own model)"
+    name, _, options = world.partition(":")
+    return f"{name} ({options.replace(',', ', ').replace('=', ' ')})" if options else name
+
+
+def check_folder(out: str | os.PathLike, world: str) -> None:
+    """Refuse a result folder that holds episodes of another world than ``world``."""
+    path = Path(out) / EPISODES
+    if not path.exists():
+        return
+    others = {run_key(r) for r in ResultStore(out).records()} - {world}
+    if others:
+        held = ", ".join(world_label(w) for w in sorted(others))
+        raise ValueError(f"{out} holds episodes of another world ({held}); episodes of "
+                         f"{world_label(world)} go in a folder of their own: give another "
+                         "--out")
 
 
 @dataclass
@@ -54,7 +75,7 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
               perception: str = "exact", fusion: str = "min", max_steps: int = 10,
               success_at: float = 0.9, workers: int | None = None, backend: str = "local",
               address: str | None = None, progress: bool = True,
-              command: str = "", noise: str = "") -> BenchmarkResult:
+              command: str = "", noise: str = "", world: str = "") -> BenchmarkResult:
     """Run (or resume) a benchmark into ``out`` and write its table, CSV and plot.
 
     Parameters
@@ -77,11 +98,17 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
     noise : {"", "primesense"}
         Sensor model (``--noise``): PrimeSense-like noise on every frame, and perception from
         the noisy frame (:func:`laxray.search.search`); part of each episode's identity.
+    world : str
+        Where the pushes are executed and judged, as :func:`laxray.sim.world.world_spec`
+        writes it: ``""`` (FOSS) or e.g. ``"mujoco:friction=0.3"``. A result folder holds
+        the episodes of one world only: a folder with another world's episodes is refused
+        (:class:`ValueError`), so FOSS and MuJoCo episodes never mix.
     """
     t0 = time.perf_counter()
+    check_folder(out, world)
     store = ResultStore(out)
     tasks = make_tasks(policies, counts, scenes, seed, perception, fusion, max_steps,
-                       success_at, noise)
+                       success_at, noise, world)
     todo = pending(tasks, store)
     bar = None
     if progress and todo:
@@ -114,6 +141,7 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
         f"- command: `{command}`" if command else "- command: (Python API)",
         f"- perception: {perception}, fusion: {fusion}, success: >= {success_at:.0%} visible "
         f"within {max_steps} pushes, sensor noise: {noise or 'none'}",
+        f"- world: {world_label(world)}",
         f"- machine: {platform.node()} ({os.cpu_count()} cores), backend {backend}, "
         f"{workers} workers",
         f"- this invocation computed {computed} of {len(tasks)} episodes in {wall:.0f} s",

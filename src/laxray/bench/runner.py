@@ -49,6 +49,7 @@ class Task:
     max_steps: int = 10
     success_at: float = 0.9
     noise: str = ""  # sensor model: "" for none, "primesense" for laxray.robot.sensor.PRIMESENSE
+    world: str = ""  # sim.world.world_spec: "" for FOSS, e.g. "mujoco:friction=0.3"
 
     @property
     def key(self) -> str:
@@ -64,17 +65,19 @@ def scene_seed(root: int, occluders: int, index: int) -> int:
 
 def make_tasks(policies: Sequence[str], counts: Sequence[int], scenes: int, seed: int,
                perception: str = "exact", fusion: str = "min", max_steps: int = 10,
-               success_at: float = 0.9, noise: str = "") -> list[Task]:
+               success_at: float = 0.9, noise: str = "", world: str = "") -> list[Task]:
     """Every (policy, count, index) task, scene index first so partial runs stay balanced.
 
     ``noise``: ``""`` (none) or ``"primesense"`` (:data:`laxray.robot.sensor.PRIMESENSE`); the
-    oracle sees the true scene and runs without.
+    oracle sees the true scene and runs without. ``world``: a
+    :func:`laxray.sim.world.world_spec` (``""``: FOSS), where every policy's pushes, the
+    oracle's too, are executed and judged.
     """
     if noise not in NOISE_MODELS:
         raise ValueError(f"unknown noise model {noise!r} (known: primesense)")
     return [Task(p, perception if p != "oracle" else "ground-truth", fusion, c, i,
                  scene_seed(seed, c, i), seed, max_steps, success_at,
-                 noise if p != "oracle" else "")
+                 noise if p != "oracle" else "", world)
             for i in range(scenes) for c in counts for p in policies]
 
 
@@ -86,8 +89,15 @@ def run_task(task: Task) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     scene = generate_scene(task.occluders, task.scene_seed)
+    world: Any = "foss"
+    if task.world:
+        from ..sim.world import make_world, parse_world_spec
+
+        name, options = parse_world_spec(task.world)
+        world = make_world(name, **options)
     if task.policy == ORACLE_NAME:
-        ep = oracle_search(scene, task.max_steps, task.success_at)
+        ep = oracle_search(scene, task.max_steps, task.success_at, world=world,
+                           world_seed=task.scene_seed)
     else:
         noise = None
         if task.noise:
@@ -95,10 +105,14 @@ def run_task(task: Task) -> dict[str, Any]:
 
             noise = PRIMESENSE
         ep = search(scene, task.policy, task.perception, task.max_steps, task.success_at,
-                    task.fusion, noise=noise, noise_seed=task.scene_seed)
+                    task.fusion, noise=noise, noise_seed=task.scene_seed, world=world,
+                    world_seed=task.scene_seed)
+    if not isinstance(world, str):
+        world.close()
     rec = asdict(task)
-    if not task.noise:
-        del rec["noise"]  # noiseless records look as they always did
+    for k in ("noise", "world"):
+        if not rec[k]:
+            del rec[k]  # records without them look as they always did
     rec.update(
         success=bool(ep.success), steps=int(ep.steps), end=ep.end, actions=ep.actions,
         visible=[r.visible_fraction for r in ep.records],
@@ -107,6 +121,9 @@ def run_task(task: Task) -> dict[str, Any]:
         decision_times=ep.decision_times, initial_visible=ep.initial_visible,
         wall_time=time.perf_counter() - t0, host=platform.node(), pid=os.getpid(),
     )
+    if task.world:
+        rec["world_params"] = ep.meta.get("world", {})
+        rec["physics"] = [r.physics for r in ep.records]
     return rec
 
 

@@ -20,14 +20,22 @@ EPISODES = "episodes.jsonl"
 def episode_key(rec: dict[str, Any]) -> str:
     """The identity of an episode: what was run on which scene, not how long it took.
 
-    A sensor-noise model (``rec["noise"]``, e.g. ``"primesense"``) is part of it when set;
-    records without one (noiseless, and every record written before the option) keep their
-    key.
+    A sensor-noise model (``rec["noise"]``, e.g. ``"primesense"``) and a world other than FOSS
+    (``rec["world"]``, e.g. ``"mujoco:friction=0.3"``) are part of it when set; records
+    without them (noiseless FOSS episodes, and every record written before the options) keep
+    their key.
     """
     key = "|".join(str(rec[k]) for k in ("policy", "perception", "fusion", "occluders",
                                           "index", "scene_seed", "max_steps", "success_at"))
-    noise = rec.get("noise")
-    return f"{key}|noise={noise}" if noise else key
+    for extra in ("noise", "world"):
+        if rec.get(extra):
+            key += f"|{extra}={rec[extra]}"
+    return key
+
+
+def run_key(rec: dict[str, Any]) -> str:
+    """What a result folder holds one kind of: the world an episode ran in (``""``: FOSS)."""
+    return str(rec.get("world") or "")
 
 
 class ResultStore:

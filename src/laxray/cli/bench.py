@@ -8,22 +8,35 @@ import sys
 from pathlib import Path
 
 from ..bench.runner import DEFAULT_POLICIES, PAPER_COUNTS, PAPER_SCENES, QUICK_SCENES
+from ..sim.world import world_spec
 from .common import (
     CLIError,
     add_perception_options,
     add_run_options,
+    add_world_options,
     check_out_folder,
     check_run_options,
     make_cli_perception,
+    make_cli_world,
     perception_name,
     plural,
     policy_arg,
     positive_int_arg,
     seed_arg,
+    world_options,
 )
 
 DEFAULT_OUT = "laxray-bench"
 MAX_COUNT = 20
+
+
+def default_out(world: str) -> str:
+    """The default result folder of a world spec: ``laxray-bench`` for FOSS,
+    ``laxray-bench-mujoco-friction-0.3`` and the like for another world."""
+    if not world:
+        return DEFAULT_OUT
+    slug = world.replace(":", "-").replace(",", "-").replace("=", "-").replace("_", "-")
+    return f"{DEFAULT_OUT}-{slug}"
 
 
 def _count(text: str) -> int:
@@ -73,8 +86,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                         "noisy frame (docs/sensor.md); stored apart from noiseless episodes")
     p.add_argument("--fusion", choices=("min", "poses"), default="min",
                    help="history fusion (default: the paper's min)")
-    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
-                   help=f"result folder (default {DEFAULT_OUT})")
+    add_world_options(p)
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help=f"result folder (default {DEFAULT_OUT}, and {DEFAULT_OUT}-mujoco... for "
+                        "another world: a folder holds one world's episodes)")
     add_run_options(p)
     p.set_defaults(func=cmd_benchmark)
     return p
@@ -88,7 +103,11 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     if args.quick and args.scenes is not None:
         raise CLIError("give either --quick or --scenes")
     scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
-    folder = Path(args.out)
+    name, options = world_options(args)
+    world = world_spec(name, **options)
+    if name != "foss":
+        make_cli_world(name, options).close()  # MuJoCo and its renderer, before any work
+    folder = Path(args.out or default_out(world))
     check_out_folder(folder)
     perception = perception_name(args)
     if perception != "exact":
@@ -101,12 +120,14 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         res = benchmark(folder, policies, counts, scenes, args.seed, perception,
                         args.fusion, workers=args.workers, backend=args.backend,
                         address=args.address, progress=not args.no_progress, command=command,
-                        noise="primesense" if args.noise else "")
+                        noise="primesense" if args.noise else "", world=world)
     except Interrupted as exc:
         kept = plural(exc.args[0] if exc.args else 0, "new episode")
         print(f"laxray: interrupted; {kept} kept in {folder / 'episodes.jsonl'}; run the same "
               "command to resume", file=sys.stderr)
         return 130
+    except ValueError as exc:  # a folder holding another world's episodes
+        raise CLIError(str(exc)) from None
     except EpisodeFailed as exc:
         print(f"laxray: error: {exc}\n{plural(exc.computed, 'new episode')} kept in "
               f"{folder / 'episodes.jsonl'}; run the same command to resume", file=sys.stderr)

@@ -16,6 +16,7 @@ import os
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 #: Exit status of a bad argument or a bad input.
 EXIT_USAGE = 2
@@ -396,3 +397,56 @@ def check_run_options(args: argparse.Namespace) -> None:
 def plural(n: int, noun: str, many: str | None = None) -> str:
     """``1 episode``, ``2 episodes`` (``many`` for an irregular plural)."""
     return f"{n} {noun if n == 1 else (many or noun + 's')}"
+
+
+def add_world_options(p: argparse.ArgumentParser) -> None:
+    """``--world``, ``--friction`` and ``--friction-range`` (search, show, benchmark)."""
+    from ..sim.world import WORLDS
+
+    p.add_argument("--world", choices=WORLDS, default="foss",
+                   help="where the pushes happen and are judged: foss (the first-order world "
+                        "the policies plan with; the default) or mujoco (contact physics with "
+                        "friction and a force-limited blade; pip install 'laxray[mujoco]'; "
+                        "docs/worlds.md)")
+    p.add_argument("--friction", type=positive_arg, default=None, metavar="MU",
+                   help="with --world mujoco: sliding friction of every contact (default 0.3, "
+                        "wood on wood)")
+    p.add_argument("--friction-range", type=positive_arg, nargs=2, default=None,
+                   metavar=("LO", "HI"),
+                   help="with --world mujoco: draw the sliding friction of each episode from "
+                        "U(LO, HI), seeded by the episode")
+
+
+def world_options(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """The world ``--world`` names and its options, checked: ``(name, options)``."""
+    name = args.world
+    options: dict[str, Any] = {}
+    if args.friction is not None and args.friction_range is not None:
+        raise CLIError("give either --friction or --friction-range")
+    if name == "foss":
+        if args.friction is not None or args.friction_range is not None:
+            raise CLIError("--friction and --friction-range are for --world mujoco (FOSS is "
+                           "frictionless)")
+        return name, options
+    if args.friction is not None:
+        options["friction"] = args.friction
+    if args.friction_range is not None:
+        lo, hi = args.friction_range
+        if lo > hi:
+            raise CLIError(f"--friction-range {lo:g} {hi:g}: LO must not exceed HI")
+        options["friction_range"] = (lo, hi)
+    return name, options
+
+
+def make_cli_world(name: str, options: dict[str, Any]):
+    """Build the world now (before any long work), a missing MuJoCo or GL as a
+    :class:`CLIError` that names the fix."""
+    from ..sim.world import make_world
+
+    try:
+        return make_world(name, **options)
+    except ImportError as exc:
+        raise CLIError(f"the {name} world cannot be loaded ({exc}); pip install "
+                       f"'laxray[{name}]'") from None
+    except (RuntimeError, ValueError) as exc:
+        raise CLIError(str(exc)) from None

@@ -11,19 +11,37 @@ from .common import (
     CLIError,
     add_noise_options,
     add_perception_options,
+    add_world_options,
     check_output_file,
     finite_arg,
     json_default,
     load_scene_file,
     make_cli_perception,
+    make_cli_world,
     output_folder,
     percent,
     policy_arg,
     positive_int_arg,
     steps_arg,
     threshold_arg,
+    world_options,
     write_bytes,
 )
+
+
+def _world(args: argparse.Namespace):
+    """The world of ``--world`` (built now: a missing MuJoCo fails before any work)."""
+    name, options = world_options(args)
+    return "foss" if name == "foss" else make_cli_world(name, options)
+
+
+def _world_words(world: dict | None) -> str:
+    """``world foss`` or ``world mujoco (friction 0.3, ...)`` for a printed header."""
+    if not world:
+        return "world foss"
+    params = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                       for k, v in world.items() if k != "name" and v is not None)
+    return f"world {world.get('name', '?')}" + (f" ({params})" if params else "")
 
 
 def _cmd_search(args: argparse.Namespace) -> int:
@@ -32,20 +50,21 @@ def _cmd_search(args: argparse.Namespace) -> int:
 
     # a real sensor's frame has pixels without a reading
     perception = make_cli_perception(args, args.fusion, allow_missing=args.noise)
+    world = _world(args)
     noise = None
     if args.noise:
         from ..robot.sensor import PRIMESENSE
 
         noise = PRIMESENSE
     episode = search(scene, args.policy, perception, max_steps=args.max_steps,
-                     success=args.success, fusion=args.fusion, noise=noise,
+                     success=args.success, fusion=args.fusion, noise=noise, world=world,
                      noise_seed=args.noise_seed)
     if args.json:
         print(json.dumps(episode.to_dict(), default=json_default))
         return 0
     print(f"search {args.scene}: policy {episode.policy}, {episode.perception} perception, "
-          f"{args.fusion} fusion, budget {args.max_steps} pushes, found at "
-          f"{percent(args.success)} visible")
+          f"{args.fusion} fusion, {_world_words(episode.meta.get('world'))}, budget "
+          f"{args.max_steps} pushes, found at {percent(args.success)} visible")
     print(f"  start: {percent(episode.initial_visible)} of the target visible, "
           f"entropy {episode.initial_entropy:.3f}")
     for k, r in enumerate(episode.records, 1):
@@ -108,7 +127,8 @@ def _show(args: argparse.Namespace, scene, perception, gif: Path | None,
 
     env = ShelfSearchContinuousEnv(render_mode="rgb_array", scene=scene,
                                    max_pushes=args.max_steps, success=args.success,
-                                   perception=perception, sensor_noise=args.noise)
+                                   perception=perception, sensor_noise=args.noise,
+                                   world=_world(args))
     options = {"noise_seed": args.noise_seed} if args.noise else None
     run = run_episode(env, Agent(args.policy, "continuous", perception), options=options,
                       frames=True)
@@ -182,6 +202,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                         "(default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the episode record as JSON")
     add_noise_options(p)
+    add_world_options(p)
     p.set_defaults(func=_cmd_search)
 
     p = sub.add_parser(
@@ -201,6 +222,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                         "(as in laxray search)")
     add_perception_options(p)
     add_noise_options(p)
+    add_world_options(p)
     p.add_argument("--max-steps", type=positive_int_arg, default=10, metavar="N",
                    help="push budget, at least 1 (default %(default)s)")
     p.add_argument("--success", type=threshold_arg, default=0.9, metavar="F",

@@ -35,15 +35,16 @@ import numpy as np
 from gymnasium import spaces
 
 from ..camera import Camera
+from ..motion import blade_path
 from ..observation import Observation
 from ..perception.belief import Belief, Perception
 from ..perception.frame import robot_view
 from ..policy.actions import Action, BodyView, body_views, candidates
-from ..render import render, visible_fraction
 from ..robot.sensor import PRIMESENSE, SensorNoise
 from ..scene import Scene, Shelf, load_scene
 from ..sim.generate import OCCLUDER_SETS, generate_scene
-from ..sim.physics import Blade, push
+from ..sim.physics import Blade
+from ..sim.world import FossWorld, World, make_world
 from .spaces import (
     DIRECTIONS,
     MAX_SLOTS,
@@ -103,7 +104,13 @@ class ShelfSearchEnv(gym.Env):
     perception : str or Perception
         Occupancy model behind ``"P"`` and the picture (``"exact"`` or ``"learned"``).
     blade : Blade, optional
-        The simulated blade.
+        The blade of the FOSS world (its mid-height is the height of the blade path in any
+        world).
+    world : str or World
+        Where the pushes happen and are judged: ``"foss"`` (default) or ``"mujoco"``
+        (:mod:`laxray.sim.world`), or a world object.
+    world_options : dict, optional
+        Options of a world given by name (e.g. ``{"friction": 0.3}`` for MuJoCo).
 
     Notes
     -----
@@ -125,7 +132,8 @@ class ShelfSearchEnv(gym.Env):
                  scene: Scene | str | Path | None = None,
                  occupancy: bool = False, max_pushes: int = 10, success: float = 0.9,
                  max_slots: int = MAX_SLOTS, perception: str | Perception = "exact",
-                 blade: Blade | None = None) -> None:
+                 blade: Blade | None = None, world: str | World = "foss",
+                 world_options: dict[str, Any] | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if isinstance(max_pushes, bool) or not isinstance(max_pushes, int) or max_pushes < 1:
@@ -150,6 +158,10 @@ class ShelfSearchEnv(gym.Env):
         self.success = float(success)
         self.max_slots = int(max_slots)
         self.blade = blade or Blade()
+        if isinstance(world, str) and world.lower() == "foss" and not world_options:
+            self.world: World = FossWorld(self.blade)
+        else:
+            self.world = make_world(world, **(world_options or {}))
         self.perception = _make_perception(perception)
         if self.fixed_scene is not None:
             self.shelf, camera = self.fixed_scene.shelf, self.fixed_scene.camera
@@ -243,6 +255,7 @@ class ShelfSearchEnv(gym.Env):
                                    max_visible=1.0 if n == 0 else float(cfg["max_visible"]),
                                    shelf=self.shelf, occluders=OCCLUDER_SETS[cfg["occluder_set"]])
             self._scene_seed = draw
+        self.world.reset(scene, seed=self._scene_seed or 0)
         self._scene, self._before = scene, None
         self._steps, self._done, self._last_push = 0, False, None
         self._belief = self._previous = None
@@ -277,20 +290,25 @@ class ShelfSearchEnv(gym.Env):
             invalid: str | None = plan
         else:
             label, direction, start, distance = plan
-            new, result = push(self._scene, None, direction, distance, blade=self.blade,
-                               start=start)
+            out = self.world.execute(blade_path(
+                start, direction, distance, mid_height=self.blade.z + 0.5 * self.blade.height))
             self._last_push = {
-                "body": _first_touched(self._scene, result, self.blade), "label": label,
-                "direction": direction, "start": [start[0], start[1]],
-                "requested": float(distance), "distance": float(result.distance),
-                "moved": [int(i) for i in result.moved], "stopped_by": result.stopped_by,
-                "detail": result.detail}
-            self._scene = new
+                "body": _first_touched(self._scene, out.moved, start, self.blade),
+                "label": label, "direction": direction, "start": [start[0], start[1]],
+                "requested": float(distance), "distance": float(out.distance),
+                "moved": [int(i) for i in out.moved], "stopped_by": out.stopped_by,
+                "detail": out.detail}
+            self._scene = self.world.truth().scene
             invalid = None
         self._observe()
         self._done = self._terminated or self._truncated
         return self._observation(), -1.0, self._terminated, self._truncated, \
             self._info(invalid=invalid)
+
+    def close(self) -> None:
+        """Release the world's resources (a MuJoCo renderer)."""
+        self.world.close()
+        super().close()
 
     def render(self) -> np.ndarray | None:
         """The episode frame (``render_mode="rgb_array"``), or None without a render mode."""
@@ -328,12 +346,12 @@ class ShelfSearchEnv(gym.Env):
     def _observe(self) -> None:
         """Render the scene, score it, and derive what the agent and the picture need."""
         assert self._scene is not None
-        self._visible = float(visible_fraction(self._scene))
+        self._visible = float(self.world.truth().visible_fraction)
         if self._noise is None:
-            obs = render(self._scene).without_truth()
+            obs = self.world.observe().without_truth()
         else:
             assert self._noise_rng is not None
-            noisy = self._noise.apply_to_observation(render(self._scene), self._noise_rng)
+            noisy = self._noise.apply_to_observation(self.world.observe(), self._noise_rng)
             obs = robot_view(noisy, self._noise.effective_sigma)
         self._obs = obs
         self._views = body_views(obs)
@@ -476,12 +494,12 @@ def _as_int(value: Any) -> int | None:
     return None
 
 
-def _first_touched(scene: Scene, result, blade: Blade) -> int | None:
+def _first_touched(scene: Scene, moved, start: tuple[float, float], blade: Blade) -> int | None:
     """The moved body nearest the blade's start: the one the blade pushed."""
-    if not result.moved:
+    if not moved:
         return None
-    fp = blade.footprint(*result.start)
-    return min(result.moved, key=lambda i: (fp.gap(scene.body(i).shape), i))
+    fp = blade.footprint(*start)
+    return min(moved, key=lambda i: (fp.gap(scene.body(i).shape), i))
 
 
 def _copy_push(p: dict) -> dict:

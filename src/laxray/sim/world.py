@@ -188,6 +188,48 @@ _FACTORIES: dict[str, Callable[..., World]] = {"foss": FossWorld, "mujoco": _muj
 WORLDS = tuple(_FACTORIES)
 
 
+def world_spec(name: str = "foss", **options: Any) -> str:
+    """The canonical text of a world and its options, as episode records and folder keys hold
+    it: ``""`` for FOSS, ``"mujoco"``, ``"mujoco:friction=0.3"``,
+    ``"mujoco:friction_range=0.15-0.6"`` (options sorted by name; ``None`` ones left out)."""
+    key = str(name).lower()
+    if key not in _FACTORIES:
+        raise ValueError(f"unknown world {name!r} (known: {', '.join(WORLDS)})")
+    items = []
+    for k in sorted(options):
+        v = options[k]
+        if v is None:
+            continue
+        if isinstance(v, tuple | list):
+            v = "-".join(f"{float(x):g}" for x in v)
+        elif isinstance(v, float):
+            v = f"{v:g}"
+        items.append(f"{k}={v}")
+    if key == "foss":
+        if items:
+            raise ValueError(f"the foss world takes no options, got {', '.join(items)}")
+        return ""
+    return key + (":" + ",".join(items) if items else "")
+
+
+def parse_world_spec(spec: str) -> tuple[str, dict[str, Any]]:
+    """The inverse of :func:`world_spec`: ``(name, options)``."""
+    if not spec:
+        return "foss", {}
+    name, _, rest = spec.partition(":")
+    options: dict[str, Any] = {}
+    for item in filter(None, rest.split(",")):
+        k, _, v = item.partition("=")
+        parts = v.split("-")
+        try:
+            nums = [float(p) for p in parts]
+        except ValueError:
+            options[k] = v
+            continue
+        options[k] = tuple(nums) if len(nums) > 1 else nums[0]
+    return name, options
+
+
 def make_world(world: str | World = "foss", **options: Any) -> World:
     """A world by name (``foss`` or ``mujoco``, with its options), or the object itself.
 
