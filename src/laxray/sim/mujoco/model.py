@@ -152,7 +152,8 @@ def _shelf_geoms(scene: Scene) -> list[str]:
     return out
 
 
-def _body_xml(body: Body, target: bool, density: float) -> tuple[str, str, tuple[float, float]]:
+def _body_xml(body: Body, target: bool, density: float,
+              sleep: bool) -> tuple[str, str, tuple[float, float]]:
     """``(asset, worldbody element, planar origin)`` of one scene body."""
     group = GROUP_TARGET if target else GROUP_OCCLUDER
     geom = (f'name="geom_{body.id}" group="{group}" density="{_f(density)}" '
@@ -178,7 +179,8 @@ def _body_xml(body: Body, target: bool, density: float) -> tuple[str, str, tuple
         shape = f'<geom type="mesh" mesh="prism_{body.id}" {geom}/>'
         frame = f'pos="{_f(cx, cy, 0.0)}"'
         origin = (cx, cy)
-    element = (f'<body name="body_{body.id}" {frame}><freejoint name="free_{body.id}"/>'
+    asleep = ' sleep="init"' if sleep else ""
+    element = (f'<body name="body_{body.id}" {frame}{asleep}><freejoint name="free_{body.id}"/>'
                f'{shape}</body>')
     return asset, element, origin
 
@@ -218,7 +220,7 @@ def scene_xml(scene: Scene, params: MujocoParams, friction: float, blade: Blade)
     xyaxes = _f(*rot[:, 0], *(-rot[:, 1]))
     assets, bodies = [], []
     for b in scene.bodies:
-        asset, element, _ = _body_xml(b, b.id == scene.target_id, p.density)
+        asset, element, _ = _body_xml(b, b.id == scene.target_id, p.density, p.sleep)
         if asset:
             assets.append(asset)
         bodies.append(element)
@@ -234,7 +236,9 @@ def scene_xml(scene: Scene, params: MujocoParams, friction: float, blade: Blade)
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{_f(p.timestep)}" cone="elliptic" impratio="{_f(p.impratio)}"
           integrator="implicitfast" solver="Newton" iterations="50" ls_iterations="20"
-          tolerance="1e-10"/>
+          tolerance="1e-10" sleep_tolerance="{_f(p.settle_speed / 2)}">
+    <flag sleep="{'enable' if p.sleep else 'disable'}"/>
+  </option>
   <statistic extent="1" center="0 {_f(scene.shelf.depth / 2)} {_f(scene.shelf.height / 2)}"/>
   <visual>
     <global offwidth="{cam.width}" offheight="{cam.height}"/>

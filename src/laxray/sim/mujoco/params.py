@@ -60,6 +60,10 @@ class MujocoParams:
         A body is at rest below this linear speed (m/s) and this angular speed (rad/s).
     settle_time : float
         Longest the world waits for the bodies to come to rest after a push, s.
+    sleep : bool
+        Let bodies at rest sleep (MuJoCo's sleeping islands): a body slower than
+        ``settle_speed / 2`` for a few steps is taken out of the simulation until something
+        awake touches it. Bodies start asleep, standing exactly where the scene has them.
     """
 
     friction: float = 0.3
@@ -79,10 +83,14 @@ class MujocoParams:
     impratio: float = 1.0
     settle_speed: float = 2e-3
     settle_time: float = 1.0
+    sleep: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.sleep, bool):
+            raise ValueError(f"MuJoCo world option sleep must be True or False, got "
+                             f"{self.sleep!r}")
         for f in fields(self):
-            if f.name == "friction_range":
+            if f.name in ("friction_range", "sleep"):
                 continue
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
