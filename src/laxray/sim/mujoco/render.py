@@ -57,6 +57,35 @@ def gl_context(mujoco: Any, width: int, height: int) -> Any:
     return ctx
 
 
+_PROBED: set[tuple[int, int]] = set()
+
+
+def probe(mujoco: Any, width: int = 256, height: int = 256) -> None:
+    """Check once per process and image size that MuJoCo can render here.
+
+    Makes the (cached) GL context and a MuJoCo render context for an empty model, which is
+    where a backend without a usable display or library fails.
+
+    Raises
+    ------
+    MujocoUnavailable
+        Naming what failed and the fix.
+    """
+    key = (int(width), int(height))
+    if key in _PROBED:
+        return
+    gl_context(mujoco, *key)
+    try:
+        model = mujoco.MjModel.from_xml_string(
+            f'<mujoco><visual><global offwidth="{key[0]}" offheight="{key[1]}"/></visual>'
+            '<worldbody/></mujoco>')
+        con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50.value)
+        con.free()
+    except Exception as exc:
+        raise unavailable("creating MuJoCo's render context", exc) from None
+    _PROBED.add(key)
+
+
 @dataclass(frozen=True)
 class Frame:
     """One rendered frame.
@@ -209,4 +238,4 @@ class SceneRenderer:
             self._con = None
 
 
-__all__ = ["ZFAR", "Frame", "SceneRenderer", "gl_context"]
+__all__ = ["ZFAR", "Frame", "SceneRenderer", "gl_context", "probe"]

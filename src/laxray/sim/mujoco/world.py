@@ -95,9 +95,9 @@ class MujocoWorld(World):
                                                 **options)
         self.blade = blade or Blade()
         self._mj = require_mujoco()
-        from .render import gl_context
+        from .render import probe
 
-        gl_context(self._mj, 256, 256)  # fail here, not in the first observe(), without GL
+        probe(self._mj)  # fail here, not in the first reset(), where no GL works
         self._scene: Scene | None = None
         self._model: Any = None
         self._data: Any = None
