@@ -181,17 +181,22 @@ def test_seeded_episodes_repeat_exactly():
     actions = candidates(foss.observe())[:3]
     assert actions
 
-    def episode(w: MujocoWorld, seed: int):
+    def episode(w: MujocoWorld, seed: int, look: bool = False):
         w.reset(scene, seed=seed)
-        outs = [w.execute(blade_path(a.start, a.direction, a.distance, mid_height=MID))
-                for a in actions]
+        outs = []
+        for a in actions:
+            if look:  # rendering between pushes must not change what the pushes do
+                w.observe()
+                w.truth()
+            outs.append(w.execute(blade_path(a.start, a.direction, a.distance, mid_height=MID)))
         t = w.truth()
         return ([o.to_dict() for o in outs], t.visible_fraction,
                 [b.to_dict() for b in t.scene.bodies], w.describe()["friction"])
 
     a, b = MujocoWorld(friction_range=(0.2, 0.4)), MujocoWorld(friction_range=(0.2, 0.4))
-    first, again, other = episode(a, 7), episode(b, 7), episode(a, 8)
+    first, again, other = episode(a, 7), episode(b, 7, look=True), episode(a, 8)
     assert first == again
+    assert any(o["moved"] for o in first[0])
     assert 0.2 <= first[3] <= 0.4
     assert other[3] != first[3]
     a.close()

@@ -129,8 +129,9 @@ class BladeDriver:
         self._sensor = int(model.sensor_adr[sid])
         self._window = max(1, round(params.force_window / model.opt.timestep))
         self._mocap = int(model.body_mocapid[layout.probe_body])
-        self._others = np.array([*layout.mj_geoms, *layout.shelf_geoms[1:]])
-        self._shelf = set(layout.shelf_geoms)
+        # the floor plane (shelf_geoms[0]) is left out: the blade never reaches down to it
+        self._bodies = tuple(layout.mj_geoms)
+        self._walls = tuple(layout.shelf_geoms[1:])
         # velocity feed-forward: a position servo's target leads by kv / kp times the speed
         self._lead = 2 * math.sqrt(params.blade_stiffness * params.blade_mass) \
             / params.blade_stiffness
@@ -180,8 +181,16 @@ class BladeDriver:
             ys = (min(py, qy) - length, max(py, qy))
         return np.array([xs[0], ys[0], z - h]), np.array([xs[1], ys[1], z + h])
 
-    def clearance(self, p: np.ndarray, q: np.ndarray) -> tuple[float, int | None]:
+    def clearance(self, p: np.ndarray, q: np.ndarray,
+                  against: str = "all") -> tuple[float, int | None]:
         """Smallest signed distance from the volume swept p -> q to a body or the shelf.
+
+        Parameters
+        ----------
+        p, q : numpy.ndarray
+            Blade tip ``(x, y)`` before and after the move.
+        against : {"all", "bodies", "shelf"}
+            What to measure the distance to.
 
         Returns
         -------
@@ -202,17 +211,15 @@ class BladeDriver:
         d.mocap_pos[self._mocap] = (lo + hi) / 2
         mj.mj_kinematics(m, d)
         best, which = math.inf, None
-        for other in self._others:
+        others = {"all": self._bodies + self._walls, "bodies": self._bodies,
+                  "shelf": self._walls}[against]
+        for other in others:
             dist = mj.mj_geomDistance(m, d, g, int(other), 0.05, None)
             if dist < best:
                 best, which = dist, int(other)
         d.mocap_pos[self._mocap] = (0.0, -10.0, 0.0)
         mj.mj_kinematics(m, d)
         return best, which
-
-    def is_shelf(self, geom: int | None) -> bool:
-        """Whether a geom is part of the shelf."""
-        return geom in self._shelf
 
     def is_clear(self, p: np.ndarray, q: np.ndarray) -> bool:
         """Whether the blade may be placed from p to q without touching anything on the way."""

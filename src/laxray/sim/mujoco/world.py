@@ -39,7 +39,10 @@ from ...render import target_size
 from ...scene import Scene
 from ..physics import STOP_COMPLETED, STOP_REFUSED, Blade
 from ..world import STOP_FORCE, Outcome, Truth, World
+from .blade import CLEAR_TOLERANCE, BladeDriver
+from .model import build
 from .params import MujocoParams
+from .render import SceneRenderer, probe
 from .runtime import require_mujoco
 
 #: A body moved when it was displaced this far (metres) ...
@@ -95,8 +98,6 @@ class MujocoWorld(World):
                                                 **options)
         self.blade = blade or Blade()
         self._mj = require_mujoco()
-        from .render import probe
-
         probe(self._mj)  # fail here, not in the first reset(), where no GL works
         self._scene: Scene | None = None
         self._model: Any = None
@@ -108,9 +109,6 @@ class MujocoWorld(World):
 
     # -- episode ----------------------------------------------------------------------------
     def reset(self, scene: Scene, seed: int = 0) -> None:
-        from .blade import BladeDriver
-        from .model import build
-
         p = self.params
         if p.friction_range is not None:
             lo, hi = p.friction_range
@@ -132,8 +130,6 @@ class MujocoWorld(World):
         self._scene = scene
         self._initial = self._poses()
         self._frame = None
-        from .render import SceneRenderer
-
         self._renderer = SceneRenderer(mj, self._model, lay, scene.camera, scene.target_id)
         self._settle()
         self._check("settling the new scene")
@@ -188,7 +184,9 @@ class MujocoWorld(World):
         if self._renderer is None:
             raise RuntimeError("the world is closed: call reset(scene) to start again")
         if self._frame is None:
-            self._mj.mj_forward(self._model, self._data)
+            # positions only (a pure function of qpos): rendering never changes the dynamics
+            self._mj.mj_kinematics(self._model, self._data)
+            self._mj.mj_camlight(self._model, self._data)
             self._frame = self._renderer.render(self._data)
         return self._frame
 
@@ -250,15 +248,16 @@ class MujocoWorld(World):
                            "free")
         drv.place(pre)
         # 2. into the lane
-        dist, geom = drv.clearance(pre, first)
+        wall, _ = drv.clearance(pre, first, "shelf")
+        if wall <= -CLEAR_TOLERANCE:
+            drv.place(home)
+            return Outcome(0.0, (), STOP_REFUSED, f"the blade's lane to ({sx:.3f}, {sy:.3f}) m "
+                           f"runs into the shelf ({-wall * 1000:.1f} mm deep)")
+        dist, geom = drv.clearance(pre, first, "bodies")
         notes: list[str] = []
         stopped_by = STOP_COMPLETED
         travelled = 0.0
-        if dist <= -1e-4 and drv.is_shelf(geom):
-            drv.place(home)
-            return Outcome(0.0, (), STOP_REFUSED, f"the blade's lane to ({sx:.3f}, {sy:.3f}) m "
-                           f"runs into the shelf ({-dist * 1000:.1f} mm deep)")
-        if dist > -1e-4:
+        if dist > -CLEAR_TOLERANCE:
             drv.place(first)
             entered = True
         else:
