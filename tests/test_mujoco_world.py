@@ -149,6 +149,16 @@ def test_a_body_in_the_lane_is_met_on_the_way_in_and_reported(world):
 
 
 @needs_mujoco
+def test_a_tall_body_pushed_near_its_top_topples():
+    world = MujocoWorld(friction=0.8)
+    scene = make_scene([box(1, 0.0, 0.3, 0.03, 0.03, h=0.25), target(2, -0.2, 0.5)], 2)
+    world.reset(scene)
+    out = world.execute(blade_path((-0.02, 0.3), "right", 0.08, mid_height=0.22))
+    assert out.toppled == (1,) and 1 in out.moved
+    world.close()
+
+
+@needs_mujoco
 def test_normal_pushes_topple_nothing_and_rarely_touch_the_target(world):
     foss = FossWorld()
     pushes = toppled = disturbed = 0

@@ -47,7 +47,7 @@ from .runtime import require_mujoco
 
 #: A body moved when it was displaced this far (metres) ...
 MOVED_SHIFT = 5e-3
-#: ... or turned this much (radians).
+#: ... or turned this much (radians; the angle of its whole rotation, not only about z).
 MOVED_TURN = math.radians(2.0)
 #: A body toppled when its up axis tilts more than this, radians.
 TOPPLE_TILT = math.radians(30.0)
@@ -150,7 +150,7 @@ class MujocoWorld(World):
     def _poses(self) -> dict[str, np.ndarray]:
         d, lay = self._data, self._layout
         xmat = d.xmat[list(lay.mj_bodies)].reshape(-1, 3, 3)
-        return {"xy": d.xpos[list(lay.mj_bodies), :2].copy(),
+        return {"xy": d.xpos[list(lay.mj_bodies), :2].copy(), "rot": xmat.copy(),
                 "yaw": np.arctan2(xmat[:, 1, 0], xmat[:, 0, 0]),
                 "tilt": np.arccos(np.clip(xmat[:, 2, 2], -1.0, 1.0))}
 
@@ -226,10 +226,10 @@ class MujocoWorld(World):
         return scene.with_bodies(bodies)
 
     def execute(self, path: Sequence[Waypoint]) -> Outcome:
-        path = list(path)
-        (sx, sy), direction, distance = push_of_path(path)
         if self._scene is None:
             raise RuntimeError("the world has no scene yet: call reset(scene) first")
+        path = list(path)
+        (sx, sy), direction, distance = push_of_path(path)
         pts = {w.name: np.asarray(w.point, dtype=float) for w in path}
         drv = self._driver
         mid = float(pts["insertion"][2])
@@ -312,8 +312,11 @@ class MujocoWorld(World):
         d = after["xy"] - before["xy"]
         shift = np.hypot(d[:, 0], d[:, 1])
         turn = _wrap(after["yaw"] - before["yaw"])
+        # the whole rotation between before and after (a body tipping over turns too)
+        cos = (np.einsum("nji,nji->n", before["rot"], after["rot"]) - 1.0) / 2.0
+        rotated = np.arccos(np.clip(cos, -1.0, 1.0))
         moved = [i for i in range(len(ids))
-                 if shift[i] >= MOVED_SHIFT or abs(turn[i]) >= MOVED_TURN]
+                 if shift[i] >= MOVED_SHIFT or rotated[i] >= MOVED_TURN]
         toppled = tuple(ids[i] for i in range(len(ids)) if after["tilt"][i] > TOPPLE_TILT)
         t = self._layout.index(self.scene.target_id)
         return Outcome(travelled, tuple(ids[i] for i in moved), stopped_by, detail,
