@@ -402,3 +402,18 @@ def test_package_exports():
 
     assert {"MujocoWorld", "MujocoParams", "MujocoUnavailable"} <= set(pkg.__all__)
     assert issubclass(pkg.MujocoUnavailable, RuntimeError)
+
+
+@needs_mujoco
+def test_two_worlds_render_their_own_scenes_when_interleaved():
+    a, b = MujocoWorld(), MujocoWorld()
+    sa, sb = generate_scene(8, seed=1), generate_scene(8, seed=2)
+    a.reset(sa)
+    b.reset(sb)
+    first_a = a.observe()
+    first_b = b.observe()
+    for scene, obs in ((sa, first_a), (sb, first_b)):
+        labels, within, _ = agreement(obs, render(scene))
+        assert labels >= 0.99 and within >= 0.999
+    a.close()
+    b.close()

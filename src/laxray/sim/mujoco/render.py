@@ -204,6 +204,8 @@ class SceneRenderer:
         """Depth, colour, segmentation and the target's amodal mask of ``data``'s state."""
         mj = self._mj
         self._ctx.make_current()
+        # another model's render context may have bound its own framebuffer since
+        mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN.value, self._con)
         # pass 1: flat id colours, and the depth buffer
         self._update(data, self._all)
         self._segment(True)
