@@ -18,7 +18,11 @@ itself is refused before anything moves. If the blade's safety stop ends a move 
 push, or a move on the way out, the blade is withdrawn from the shelf (the robot would back off
 and an operator would look; here the detail says so). After the blade has left, the bodies are
 let come to rest (every body slower than ``settle_speed``, or ``settle_time`` at most) before
-the next frame.
+the next frame. With ``sleep`` (the default) bodies start asleep exactly where the scene has
+them, and a body at rest sleeps (MuJoCo's sleeping islands) until something awake touches it:
+only what a push sets moving costs simulation time. Rendering reads positions only, so frames
+never change what a push does; the same scene, seed and paths give the same outcomes, bit for
+bit, on one machine and MuJoCo version.
 
 Units: metres, radians, seconds, kilograms, newtons; shelf frame. What is modelled and what is
 not: see :mod:`.model` (geometry, contacts) and :mod:`.blade` (the servo and its safety stop).
@@ -275,7 +279,8 @@ class MujocoWorld(World):
         if entered:
             x0 = float(drv.tip()[0])
             move = drv.drive(end)
-            travelled = abs(float(move.end[0]) - x0)
+            sign = -1.0 if direction == "left" else 1.0
+            travelled = max(0.0, sign * (float(move.end[0]) - x0))
             if move.ended == STOP_FORCE:
                 stopped_by = STOP_FORCE
                 notes.append(f"the force limit ({self.params.force_limit:.0f} N) stopped the "
