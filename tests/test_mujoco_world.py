@@ -108,6 +108,17 @@ def test_the_force_limit_ends_a_push_into_the_wall_without_blowing_up(world):
 
 
 @needs_mujoco
+def test_the_blade_itself_stops_at_the_wall(world):
+    scene = make_scene([box(1, 0.0, 0.3), target(2, -0.2, 0.5)], 2)
+    world.reset(scene)
+    out = world.execute(blade_path((0.29, 0.3), "right", 0.05, mid_height=MID))
+    assert out.stopped_by == "force" and out.moved == ()
+    assert abs(out.distance - 0.005) < 1e-3  # its face reached the wall at x = 0.3
+    out = world.execute(blade_path((0.0, 0.65), "right", 0.05, mid_height=MID))
+    assert out.refused and "shelf" in out.detail  # a start behind the back wall
+
+
+@needs_mujoco
 def test_a_chain_of_boxes_moves_together(world):
     scene = make_scene([box(1, -0.1, 0.3), box(2, -0.045, 0.3), target(3, 0.2, 0.5)], 3)
     world.reset(scene)
