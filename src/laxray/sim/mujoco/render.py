@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ...camera import Camera
-from .model import GROUP_OCCLUDER, GROUP_SHELF, GROUP_TARGET, ZFAR, Layout
+from .model import GROUP_OCCLUDER, GROUP_SHELF, GROUP_TARGET, Layout
 from .runtime import unavailable
 
 _CONTEXTS: dict[tuple[int, int], Any] = {}
@@ -240,4 +240,4 @@ class SceneRenderer:
             self._con = None
 
 
-__all__ = ["ZFAR", "Frame", "SceneRenderer", "gl_context", "probe"]
+__all__ = ["Frame", "SceneRenderer", "gl_context", "probe"]
