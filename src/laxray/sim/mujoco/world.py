@@ -31,13 +31,12 @@ not: see :mod:`.model` (geometry, contacts) and :mod:`.blade` (the servo and its
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from ...motion import DEFAULT_STANDOFF, Waypoint, push_of_path
+from ...motion import DEFAULT_STANDOFF, BladePath
 from ...observation import Observation
 from ...render import target_size
 from ...scene import Scene
@@ -229,12 +228,11 @@ class MujocoWorld(World):
                 bodies.append(replace(b, center=(x, y)))
         return scene.with_bodies(bodies)
 
-    def execute(self, path: Sequence[Waypoint]) -> Outcome:
+    def execute(self, path: BladePath) -> Outcome:
         if self._scene is None:
             raise RuntimeError("the world has no scene yet: call reset(scene) first")
-        path = list(path)
-        (sx, sy), direction, distance = push_of_path(path)
-        pts = {w.name: np.asarray(w.point, dtype=float) for w in path}
+        (sx, sy), direction, distance = path.start, path.direction, path.distance
+        pts = {w.name: np.asarray(w.point, dtype=float) for w in path.waypoints}
         drv = self._driver
         mid = float(pts["insertion"][2])
         lo, hi = mid - self.blade.height / 2, mid + self.blade.height / 2
