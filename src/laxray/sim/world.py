@@ -177,15 +177,18 @@ class FossWorld(World):
         return Truth(visible_fraction(self.scene), self.scene)
 
 
-def _mujoco(**options: Any) -> World:
-    from .mujoco import MujocoWorld
+#: The worlds by name, each an entry point ``module:class`` imported only when asked for (so
+#: that FOSS needs no MuJoCo, and no world module imports another).
+_ENTRY_POINTS = {"foss": "laxray.sim.world:FossWorld",
+                 "mujoco": "laxray.sim.mujoco:MujocoWorld"}
+WORLDS = tuple(_ENTRY_POINTS)
 
-    return MujocoWorld(**options)
 
+def _factory(name: str) -> Callable[..., World]:
+    import importlib
 
-_FACTORIES: dict[str, Callable[..., World]] = {"foss": FossWorld, "mujoco": _mujoco}
-#: The worlds by name.
-WORLDS = tuple(_FACTORIES)
+    module, _, attr = _ENTRY_POINTS[name].partition(":")
+    return getattr(importlib.import_module(module), attr)
 
 
 def world_spec(name: str = "foss", **options: Any) -> str:
@@ -193,7 +196,7 @@ def world_spec(name: str = "foss", **options: Any) -> str:
     it: ``""`` for FOSS, ``"mujoco"``, ``"mujoco:friction=0.3"``,
     ``"mujoco:friction_range=0.15-0.6"`` (options sorted by name; ``None`` ones left out)."""
     key = str(name).lower()
-    if key not in _FACTORIES:
+    if key not in _ENTRY_POINTS:
         raise ValueError(f"unknown world {name!r} (known: {', '.join(WORLDS)})")
     items = []
     for k in sorted(options):
@@ -243,6 +246,6 @@ def make_world(world: str | World = "foss", **options: Any) -> World:
             raise ValueError("world options are for a world given by name")
         return world
     key = str(world).lower()
-    if key not in _FACTORIES:
+    if key not in _ENTRY_POINTS:
         raise ValueError(f"unknown world {world!r} (known: {', '.join(WORLDS)})")
-    return _FACTORIES[key](**options)
+    return _factory(key)(**options)
