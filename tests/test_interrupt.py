@@ -72,8 +72,8 @@ def test_search_interrupted(tmp_path: Path) -> None:
     scene = tmp_path / "s.json"
     subprocess.run([sys.executable, "-m", "laxray", "scene", "--occluders", "8", "--seed", "3",
                     "-o", str(scene)], check=True, capture_output=True)
-    proc = _start(["search", str(scene), "--policy", "der-3"], tmp_path)
+    # der-3 decides in seconds; at 100 % visible the search rarely ends before its budget
+    proc = _start(["search", str(scene), "--policy", "der-3", "--success", "1"], tmp_path)
     t0 = time.monotonic()
-    # the interrupt lands inside the first decision (der-3 takes seconds), kernels included
-    rc, err = _interrupt(proc, lambda: time.monotonic() - t0 > 6.0)
+    rc, err = _interrupt(proc, lambda: time.monotonic() - t0 > 4.0)
     _check_one_line(rc, err)

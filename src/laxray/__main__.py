@@ -1,6 +1,12 @@
-"""``python -m laxray``: the same as the ``laxray`` command."""
+"""``python -m laxray``: the ``laxray`` command."""
 
-from .cli.main import main
+import sys
+
+try:
+    from .cli import main
+except KeyboardInterrupt:  # Ctrl-C while the package loads: one line, as for the command
+    print("laxray: interrupted", file=sys.stderr)
+    raise SystemExit(130) from None
 
 if __name__ == "__main__":
     raise SystemExit(main())
