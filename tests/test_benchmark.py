@@ -332,3 +332,24 @@ def test_bad_world_options_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture,
     assert fragment in err and "Traceback" not in err
     assert len([s for s in err.splitlines() if s.startswith("laxray: error")]) == 1
     assert not out.exists()
+
+
+def test_a_mujoco_benchmark_runs_in_a_worker_pool(tmp_path: Path) -> None:
+    pytest.importorskip("mujoco")
+    import subprocess
+    import sys
+
+    out = tmp_path / "mj"
+    cmd = [sys.executable, "-m", "laxray", "benchmark", "--world", "mujoco", "--friction",
+           "0.3", "--counts", "2", "--scenes", "1", "--policies", "dar", "oracle",
+           "--workers", "2", "--no-progress", "--out", str(out)]
+    # the workers are fresh processes: a forked one would inherit the parent's GL context
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    recs = list(ResultStore(out).records())
+    assert sorted(r["policy"] for r in recs) == ["dar", "oracle"]
+    for r in recs:
+        assert r["world"] == "mujoco:friction=0.3"
+        assert r["world_params"]["name"] == "mujoco" and r["world_params"]["friction"] == 0.3
+        assert len(r["physics"]) == r["steps"]
+    assert "- world: mujoco (friction 0.3)" in (out / "table.md").read_text()

@@ -212,11 +212,16 @@ def _ignore_interrupts() -> None:
 
 
 @contextlib.contextmanager
-def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+def worker_pool(workers: int, spawn: bool = False) -> Iterator[ProcessPoolExecutor]:
     """A local process pool that Ctrl-C (or any failure) stops at once: its workers ignore
     SIGINT and are terminated when the block raises, so no worker prints a traceback and
-    nothing waits for queued work."""
-    ex = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    nothing waits for queued work. ``spawn``: start the workers as fresh interpreters instead
+    of forks (an OpenGL context, such as the MuJoCo renderer's, does not survive a fork)."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("spawn") if spawn else None
+    ex = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts,
+                             mp_context=context)
     try:
         yield ex
     except BaseException:
@@ -227,7 +232,9 @@ def worker_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
 
 def _run_pool(todo: list[Task], store: ResultStore, workers: int,
               progress: Callable[[dict[str, Any]], None] | None) -> int:
-    with worker_pool(workers) as ex:  # an interrupt or a failure stops the workers
+    # a world with a renderer of its own (MuJoCo's GL context) needs fresh worker processes
+    spawn = any(t.world for t in todo)
+    with worker_pool(workers, spawn) as ex:  # an interrupt or a failure stops the workers
         return _drive_pool(ex, todo, store, workers, progress)
 
 
