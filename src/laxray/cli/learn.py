@@ -7,12 +7,14 @@ import shlex
 import sys
 from pathlib import Path
 
+from ..bench.runner import caused_by_interrupt
 from .common import (
     CLIError,
     add_run_options,
     check_out_folder,
     check_output_file,
     check_run_options,
+    plural,
     positive_int_arg,
     seed_arg,
 )
@@ -74,7 +76,9 @@ def cmd_dataset(args: argparse.Namespace) -> int:
                                 progress=bar.update if bar else None, command=command)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:  # SystemError: Ctrl-C in a numba kernel
+        if not caused_by_interrupt(exc):
+            raise
         print(f"laxray: interrupted; the shards written so far are kept in {folder}; run "
               "the same command to complete the dataset", file=sys.stderr)
         return 130
@@ -83,7 +87,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
             bar.close()
     print(f"wrote {folder}/: {manifest['images']} images ({manifest['hidden_images']} with the "
           f"target hidden) from {spec.scenes} {spec.split} scenes in "
-          f"{len(manifest['shards'])} shards; manifest.json describes them")
+          f"{plural(len(manifest['shards']), 'shard')}; manifest.json describes them")
     return 0
 
 
@@ -175,7 +179,9 @@ def cmd_train(args: argparse.Namespace) -> int:
                      log=lambda line: print(line, flush=True), test_dir=test_dir)
     except DataError as exc:
         raise CLIError(str(exc)) from None
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:  # SystemError: Ctrl-C in a numba kernel
+        if not caused_by_interrupt(exc):
+            raise
         print(f"laxray: interrupted; continue with the same command and --resume (the "
               f"checkpoint is {out}.ckpt)", file=sys.stderr)
         return 130
