@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from .conditions import CONDITIONS, SUITE_CONDITIONS, condition_label, get_condition
 from .report import Cell, cells, select, write_reports
 from .runner import (
     DEFAULT_POLICIES,
@@ -28,10 +29,11 @@ from .runner import (
 )
 from .store import EPISODES, ResultStore, run_key
 
-__all__ = ["BenchmarkResult", "Cell", "DEFAULT_POLICIES", "EpisodeFailed", "Interrupted",
-           "PAPER_COUNTS", "PAPER_POLICIES", "PAPER_SCENES", "QUICK_SCENES", "ResultStore",
-           "Task", "benchmark", "make_tasks", "pending", "ray_available", "run", "run_task",
-           "scene_seed"]
+__all__ = ["BenchmarkResult", "CONDITIONS", "Cell", "DEFAULT_POLICIES", "EpisodeFailed",
+           "Interrupted", "PAPER_COUNTS", "PAPER_POLICIES", "PAPER_SCENES", "QUICK_SCENES",
+           "ResultStore", "SUITE_CONDITIONS", "Task", "benchmark", "check_folder",
+           "condition_label", "get_condition", "make_tasks", "pending", "ray_available", "run",
+           "run_task", "scene_seed"]
 
 
 #: What the progress bar says until the first episode is in.
@@ -46,17 +48,32 @@ def world_label(world: str) -> str:
     return f"{name} ({options.replace(',', ', ').replace('=', ' ')})" if options else name
 
 
-def check_folder(out: str | os.PathLike, world: str) -> None:
-    """Refuse a result folder that holds episodes of another world than ``world``."""
+def kind_label(world: str, condition: str = "") -> str:
+    """How a message names a result folder's kind: a world, and a condition when not the
+    paper's."""
+    label = world_label(world) if world else "foss"
+    return f"{label}, condition {condition}" if condition else label
+
+
+def check_folder(out: str | os.PathLike, world: str, condition: str = "") -> None:
+    """Refuse a result folder that holds episodes of another world than ``world`` or another
+    condition than ``condition`` (``""``: the paper's scenes), as :func:`.store.run_key`
+    tells them apart."""
     path = Path(out) / EPISODES
     if not path.exists():
         return
-    others = {run_key(r) for r in ResultStore(out).records()} - {world}
-    if others:
-        held = ", ".join(world_label(w) for w in sorted(others))
-        raise ValueError(f"{out} holds episodes of another world ({held}); episodes of "
-                         f"{world_label(world)} go in a folder of their own: give another "
-                         "--out")
+    condition = get_condition(condition).key
+    others = {run_key(r) for r in ResultStore(out).records()} - {(world, condition)}
+    if not others:
+        return
+    held = "; ".join(kind_label(w, c) for w, c in sorted(others))
+    if any(w != world for w, _ in others):
+        what = f"another world ({held}); episodes of {kind_label(world, condition)}"
+    else:
+        what = (f"another condition ({held}); episodes of "
+                f"condition {get_condition(condition).name}")
+    raise ValueError(f"{out} holds episodes of {what} go in a folder of their own: give "
+                     "another --out")
 
 
 @dataclass
@@ -75,7 +92,8 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
               perception: str = "exact", fusion: str = "min", max_steps: int = 10,
               success_at: float = 0.9, workers: int | None = None, backend: str = "local",
               address: str | None = None, progress: bool = True,
-              command: str = "", noise: str = "", world: str = "") -> BenchmarkResult:
+              command: str = "", noise: str = "", world: str = "",
+              condition: str = "") -> BenchmarkResult:
     """Run (or resume) a benchmark into ``out`` and write its table, CSV and plot.
 
     Parameters
@@ -103,12 +121,19 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
         writes it: ``""`` (FOSS) or e.g. ``"mujoco:friction=0.3"``. A result folder holds
         the episodes of one world only: a folder with another world's episodes is refused
         (:class:`ValueError`), so FOSS and MuJoCo episodes never mix.
+    condition : str
+        A name of :data:`CONDITIONS` (``""`` or ``"paper"``: the paper's scenes): how the
+        scenes are drawn from the same seeds, with the condition's own sensor model and world
+        (:func:`make_tasks` says how they combine with ``noise`` and ``world``). A result
+        folder holds one condition's episodes, as one world's.
     """
     t0 = time.perf_counter()
-    check_folder(out, world)
-    store = ResultStore(out)
+    cond = get_condition(condition)
     tasks = make_tasks(policies, counts, scenes, seed, perception, fusion, max_steps,
-                       success_at, noise, world)
+                       success_at, noise, world, cond.key)
+    noise, world = noise or cond.noise, world or cond.world
+    check_folder(out, world, cond.key)
+    store = ResultStore(out)
     todo = pending(tasks, store)
     bar = None
     if progress and todo:
@@ -142,6 +167,7 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
         f"- perception: {perception}, fusion: {fusion}, success: >= {success_at:.0%} visible "
         f"within {max_steps} pushes, sensor noise: {noise or 'none'}",
         f"- world: {world_label(world)}",
+        f"- condition: {condition_label(cond.name)}",
         f"- machine: {platform.node()} ({os.cpu_count()} cores), backend {backend}, "
         f"{workers} workers",
         f"- this invocation computed {computed} of {len(tasks)} episodes in {wall:.0f} s",

@@ -50,6 +50,7 @@ class Task:
     success_at: float = 0.9
     noise: str = ""  # sensor model: "" for none, "primesense" for laxray.robot.sensor.PRIMESENSE
     world: str = ""  # sim.world.world_spec: "" for FOSS, e.g. "mujoco:friction=0.3"
+    condition: str = ""  # bench.conditions name: "" for the paper's, e.g. "held-out-shapes"
 
     @property
     def key(self) -> str:
@@ -65,19 +66,36 @@ def scene_seed(root: int, occluders: int, index: int) -> int:
 
 def make_tasks(policies: Sequence[str], counts: Sequence[int], scenes: int, seed: int,
                perception: str = "exact", fusion: str = "min", max_steps: int = 10,
-               success_at: float = 0.9, noise: str = "", world: str = "") -> list[Task]:
+               success_at: float = 0.9, noise: str = "", world: str = "",
+               condition: str = "") -> list[Task]:
     """Every (policy, count, index) task, scene index first so partial runs stay balanced.
 
     ``noise``: ``""`` (none) or ``"primesense"`` (:data:`laxray.robot.sensor.PRIMESENSE`); the
     oracle sees the true scene and runs without. ``world``: a
     :func:`laxray.sim.world.world_spec` (``""``: FOSS), where every policy's pushes, the
-    oracle's too, are executed and judged.
+    oracle's too, are executed and judged. ``condition``: a name of
+    :data:`laxray.bench.conditions.CONDITIONS` (``""`` or ``"paper"``: the paper's scenes),
+    which decides how the scenes are drawn from the same seeds, and brings its own sensor
+    model and world: a condition's noise is the task's (``noise`` may name the same model or
+    add one to a noiseless condition), and a condition with a world of its own refuses
+    another ``world`` (:class:`ValueError`).
     """
+    from .conditions import get_condition
+
+    cond = get_condition(condition)  # ValueError naming the known ones
     if noise not in NOISE_MODELS:
         raise ValueError(f"unknown noise model {noise!r} (known: primesense)")
+    if cond.noise and noise and noise != cond.noise:
+        raise ValueError(f"condition {cond.name} has sensor model {cond.noise}; "
+                         f"it cannot also have {noise}")
+    if cond.world and world and world != cond.world:
+        raise ValueError(f"condition {cond.name} runs in its own world ({cond.world}); "
+                         f"it cannot run in {world}")
+    noise = noise or cond.noise
+    world = world or cond.world
     return [Task(p, perception if p != "oracle" else "ground-truth", fusion, c, i,
                  scene_seed(seed, c, i), seed, max_steps, success_at,
-                 noise if p != "oracle" else "", world)
+                 noise if p != "oracle" else "", world, cond.key)
             for i in range(scenes) for c in counts for p in policies]
 
 
@@ -85,10 +103,11 @@ def run_task(task: Task) -> dict[str, Any]:
     """Generate the task's scene, run the episode, return its record (JSON-friendly)."""
     from ..oracle import ORACLE_NAME, oracle_search
     from ..search import search
-    from ..sim.generate import generate_scene
+    from .conditions import get_condition
 
     t0 = time.perf_counter()
-    scene = generate_scene(task.occluders, task.scene_seed)
+    # the condition decides how the scene is drawn from the seed ("": the paper's scenes)
+    scene = get_condition(task.condition).scene(task.occluders, task.scene_seed)
     world: Any = "foss"
     if task.world:
         from ..sim.world import make_world, parse_world_spec
@@ -110,7 +129,7 @@ def run_task(task: Task) -> dict[str, Any]:
     if not isinstance(world, str):
         world.close()
     rec = asdict(task)
-    for k in ("noise", "world"):
+    for k in ("noise", "world", "condition"):
         if not rec[k]:
             del rec[k]  # records without them look as they always did
     rec.update(

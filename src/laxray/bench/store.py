@@ -21,21 +21,23 @@ def episode_key(rec: dict[str, Any]) -> str:
     """The identity of an episode: what was run on which scene, not how long it took.
 
     A sensor-noise model (``rec["noise"]``, e.g. ``"primesense"``) and a world other than FOSS
-    (``rec["world"]``, e.g. ``"mujoco:friction=0.3"``) are part of it when set; records
-    without them (noiseless FOSS episodes, and every record written before the options) keep
-    their key.
+    (``rec["world"]``, e.g. ``"mujoco:friction=0.3"``) and a condition other than the paper's
+    (``rec["condition"]``, e.g. ``"held-out-shapes"``) are part of it when set; records
+    without them (noiseless FOSS episodes of the paper's scenes, and every record written
+    before the options) keep their key.
     """
     key = "|".join(str(rec[k]) for k in ("policy", "perception", "fusion", "occluders",
                                           "index", "scene_seed", "max_steps", "success_at"))
-    for extra in ("noise", "world"):
+    for extra in ("noise", "world", "condition"):
         if rec.get(extra):
             key += f"|{extra}={rec[extra]}"
     return key
 
 
-def run_key(rec: dict[str, Any]) -> str:
-    """What a result folder holds one kind of: the world an episode ran in (``""``: FOSS)."""
-    return str(rec.get("world") or "")
+def run_key(rec: dict[str, Any]) -> tuple[str, str]:
+    """What a result folder holds one kind of: ``(world, condition)`` of an episode, the world
+    it ran in (``""``: FOSS) and its condition (``""``: the paper's scenes)."""
+    return str(rec.get("world") or ""), str(rec.get("condition") or "")
 
 
 class ResultStore:

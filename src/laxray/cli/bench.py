@@ -7,8 +7,9 @@ import shlex
 import sys
 from pathlib import Path
 
+from ..bench.conditions import PAPER, condition_slug, get_condition
 from ..bench.runner import DEFAULT_POLICIES, PAPER_COUNTS, PAPER_SCENES, QUICK_SCENES
-from ..sim.world import world_spec
+from ..sim.world import WORLDS, parse_world_spec, world_spec
 from .common import (
     CLIError,
     add_perception_options,
@@ -16,6 +17,7 @@ from .common import (
     add_world_options,
     check_out_folder,
     check_run_options,
+    condition_arg,
     make_cli_perception,
     make_cli_world,
     perception_name,
@@ -30,13 +32,22 @@ DEFAULT_OUT = "laxray-bench"
 MAX_COUNT = 20
 
 
-def default_out(world: str) -> str:
-    """The default result folder of a world spec: ``laxray-bench`` for FOSS,
-    ``laxray-bench-mujoco-friction-0.3`` and the like for another world."""
-    if not world:
-        return DEFAULT_OUT
-    slug = world.replace(":", "-").replace(",", "-").replace("=", "-").replace("_", "-")
-    return f"{DEFAULT_OUT}-{slug}"
+def default_out(world: str, condition: str = "") -> str:
+    """The default result folder of a world spec and a condition: ``laxray-bench`` for FOSS
+    and the paper's scenes, ``laxray-bench-mujoco-friction-0.3`` and the like for another
+    world, ``laxray-bench-held-out-shapes`` and the like for a condition (its name with ``:``
+    as ``-``; ``laxray-bench-condition-mujoco`` for a condition named as a world, whose plain
+    name is that world's folder), followed by the world for a world given on top of the
+    condition's own."""
+    cond = get_condition(condition)
+    out = DEFAULT_OUT
+    if cond.name != PAPER:
+        slug = condition_slug(cond.name)
+        out += f"-condition-{slug}" if cond.name in WORLDS else f"-{slug}"
+    if world and world != cond.world:
+        out += "-" + world.replace(":", "-").replace(",", "-").replace("=", "-") \
+            .replace("_", "-")
+    return out
 
 
 def _count(text: str) -> int:
@@ -83,13 +94,22 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     add_perception_options(p)
     p.add_argument("--noise", action="store_true",
                    help="PrimeSense-like sensor noise on every frame, perception from the "
-                        "noisy frame (docs/sensor.md); stored apart from noiseless episodes")
+                        "noisy frame (docs/sensor.md); stored apart from noiseless episodes; "
+                        "with a condition that has this noise already (primesense, hard) it "
+                        "changes nothing")
     p.add_argument("--fusion", choices=("min", "poses"), default="min",
                    help="history fusion (default: the paper's min)")
     add_world_options(p)
+    p.set_defaults(world=None)  # to tell an explicit --world foss from none (--condition)
+    p.add_argument("--condition", type=condition_arg, default=PAPER, metavar="NAME",
+                   help="how the scenes are drawn, the sensor and the world "
+                        "(docs/robustness.md): paper (the default), aspect-1:2, aspect-2:1, "
+                        "aspect-3:1, aspect-4:1, held-out-shapes, camera-jitter, primesense, "
+                        "mujoco, hard; stored apart from every other condition")
     p.add_argument("--out", default=None, metavar="DIR",
-                   help=f"result folder (default {DEFAULT_OUT}, and {DEFAULT_OUT}-mujoco... for "
-                        "another world: a folder holds one world's episodes)")
+                   help=f"result folder (default {DEFAULT_OUT}, {DEFAULT_OUT}-mujoco... for "
+                        f"another world, {DEFAULT_OUT}-<condition> for a condition: a folder "
+                        "holds one world's and one condition's episodes)")
     add_run_options(p)
     p.set_defaults(func=cmd_benchmark)
     return p
@@ -103,11 +123,20 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     if args.quick and args.scenes is not None:
         raise CLIError("give either --quick or --scenes")
     scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
+    cond = get_condition(args.condition)
+    if cond.world and (args.world is not None or args.friction is not None
+                       or args.friction_range is not None):
+        raise CLIError(f"--condition {cond.name} runs in its own world ({cond.world}); "
+                       "--world, --friction and --friction-range are for the other conditions")
+    if args.world is None:
+        args.world = "foss"
     name, options = world_options(args)
     world = world_spec(name, **options)
-    if name != "foss":
-        make_cli_world(name, options).close()  # MuJoCo and its renderer, before any work
-    folder = Path(args.out or default_out(world))
+    run_world = world or cond.world
+    if run_world:
+        run_name, run_options = parse_world_spec(run_world)
+        make_cli_world(run_name, run_options).close()  # MuJoCo and its renderer, first
+    folder = Path(args.out or default_out(world, cond.name))
     check_out_folder(folder)
     perception = perception_name(args)
     if perception != "exact":
@@ -120,13 +149,14 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         res = benchmark(folder, policies, counts, scenes, args.seed, perception,
                         args.fusion, workers=args.workers, backend=args.backend,
                         address=args.address, progress=not args.no_progress, command=command,
-                        noise="primesense" if args.noise else "", world=world)
+                        noise="primesense" if args.noise else "", world=world,
+                        condition=cond.name)
     except Interrupted as exc:
         kept = plural(exc.args[0] if exc.args else 0, "new episode")
         print(f"laxray: interrupted; {kept} kept in {folder / 'episodes.jsonl'}; run the same "
               "command to resume", file=sys.stderr)
         return 130
-    except ValueError as exc:  # a folder holding another world's episodes
+    except ValueError as exc:  # a folder holding another world's or condition's episodes
         raise CLIError(str(exc)) from None
     except EpisodeFailed as exc:
         print(f"laxray: error: {exc}\n{plural(exc.computed, 'new episode')} kept in "

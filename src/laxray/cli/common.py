@@ -450,3 +450,14 @@ def make_cli_world(name: str, options: dict[str, Any]):
                        f"'laxray[{name}]'") from None
     except (RuntimeError, ValueError) as exc:
         raise CLIError(str(exc)) from None
+
+
+def condition_arg(text: str) -> str:
+    """A benchmark condition's name (``laxray.bench.conditions``); an unknown one is refused
+    with the known ones named."""
+    from ..bench.conditions import get_condition
+
+    try:
+        return get_condition(text).name
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
