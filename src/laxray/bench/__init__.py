@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import platform
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -93,7 +93,8 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
               success_at: float = 0.9, workers: int | None = None, backend: str = "local",
               address: str | None = None, progress: bool = True,
               command: str = "", noise: str = "", world: str = "",
-              condition: str = "") -> BenchmarkResult:
+              condition: str = "",
+              on_episode: Callable[[dict], None] | None = None) -> BenchmarkResult:
     """Run (or resume) a benchmark into ``out`` and write its table, CSV and plot.
 
     Parameters
@@ -126,6 +127,8 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
         scenes are drawn from the same seeds, with the condition's own sensor model and world
         (:func:`make_tasks` says how they combine with ``noise`` and ``world``). A result
         folder holds one condition's episodes, as one world's.
+    on_episode : callable, optional
+        Called with each record as it is stored (``laxray suite``'s one progress bar).
     """
     t0 = time.perf_counter()
     cond = get_condition(condition)
@@ -145,6 +148,8 @@ def benchmark(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES
                    desc=STARTING, dynamic_ncols=True)
 
     def tick(rec: dict) -> None:
+        if on_episode is not None:
+            on_episode(rec)
         if bar is not None:
             if bar.desc != "benchmark":
                 bar.set_description_str("benchmark", refresh=False)

@@ -15,6 +15,8 @@ from .common import (
     add_perception_options,
     add_run_options,
     add_world_options,
+    bench_count_arg,
+    bench_policy_arg,
     check_out_folder,
     check_run_options,
     condition_arg,
@@ -22,14 +24,12 @@ from .common import (
     make_cli_world,
     perception_name,
     plural,
-    policy_arg,
     positive_int_arg,
     seed_arg,
     world_options,
 )
 
 DEFAULT_OUT = "laxray-bench"
-MAX_COUNT = 20
 
 
 def default_out(world: str, condition: str = "") -> str:
@@ -50,24 +50,6 @@ def default_out(world: str, condition: str = "") -> str:
     return out
 
 
-def _count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"occluder count must be an integer, got {text!r}") \
-            from None
-    if not 1 <= n <= MAX_COUNT:
-        raise argparse.ArgumentTypeError(f"occluder count must be between 1 and {MAX_COUNT}, "
-                                         f"got {n}")
-    return n
-
-
-def _bench_policy(text: str) -> str:
-    if text.lower() == "oracle":
-        return "oracle"
-    return policy_arg(text, extra=("oracle",))
-
-
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``benchmark`` to the ``laxray`` subcommands."""
     p = sub.add_parser(
@@ -78,14 +60,14 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "appended to OUT/episodes.jsonl as they finish: an interrupted run keeps "
                     "them, and the same command computes only what is missing. Also writes "
                     "OUT/summary.csv, OUT/table.md and OUT/plot.png.")
-    p.add_argument("--counts", type=_count, nargs="+", default=list(PAPER_COUNTS),
+    p.add_argument("--counts", type=bench_count_arg, nargs="+", default=list(PAPER_COUNTS),
                    metavar="N", help="occluder counts, 1-20 (default 2 4 6 8)")
     p.add_argument("--scenes", type=positive_int_arg, default=None, metavar="N",
                    help=f"scenes per count (default {PAPER_SCENES}; {QUICK_SCENES} with "
                         "--quick)")
     p.add_argument("--quick", action="store_true",
                    help=f"{QUICK_SCENES} scenes per count: a few minutes on 2 cores")
-    p.add_argument("--policies", type=_bench_policy, nargs="+",
+    p.add_argument("--policies", type=bench_policy_arg, nargs="+",
                    default=list(DEFAULT_POLICIES), metavar="NAME",
                    help="policies to compare (default: the paper's uniform dar der-1 der-2 "
                         "der-3, then reveal, the best policy here (also called default), and "

@@ -461,3 +461,27 @@ def condition_arg(text: str) -> str:
         return get_condition(text).name
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+#: Most occluders of a benchmark scene.
+MAX_BENCH_COUNT = 20
+
+
+def bench_count_arg(text: str) -> int:
+    """An occluder count of the benchmark, 1 to :data:`MAX_BENCH_COUNT`."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"occluder count must be an integer, got {text!r}") \
+            from None
+    if not 1 <= n <= MAX_BENCH_COUNT:
+        raise argparse.ArgumentTypeError(
+            f"occluder count must be between 1 and {MAX_BENCH_COUNT}, got {n}")
+    return n
+
+
+def bench_policy_arg(text: str) -> str:
+    """A policy of the benchmark: a registered policy or ``oracle``."""
+    if text.lower() == "oracle":
+        return "oracle"
+    return policy_arg(text, extra=("oracle",))

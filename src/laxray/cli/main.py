@@ -18,7 +18,7 @@ import io
 import os
 import sys
 
-from . import bench, learn, plan, scene, search, train_risk
+from . import bench, learn, plan, scene, search, suite, train_risk
 from .common import EXIT_USAGE, CLIError, Parser, UsageError
 
 
@@ -40,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     search.add_parsers(sub)
     plan.add_parser(sub)
     bench.add_parser(sub)
+    suite.add_parser(sub)
     learn.add_parser(sub)
     learn.add_train_parsers(sub)
     train_risk.add_parser(sub)
@@ -75,8 +76,8 @@ def _main(argv: list[str] | None) -> int:
     if not argv:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
-              "occupancy, search, show, plan, benchmark, dataset, train, evaluate, "
-              "train-risk "
+              "occupancy, search, show, plan, benchmark, suite, dataset, train, "
+              "evaluate, train-risk "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:
