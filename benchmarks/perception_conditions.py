@@ -17,7 +17,7 @@ sensor model with its segmentation and target mask recomputed from the noisy dep
 (as the search does). Metrics are ``laxray.learn.train.metrics`` (as ``laxray evaluate``):
 IoU of the peak-1 maps binarised at 0.1 (and at 0.5), soft IoU, per-pixel accuracy, averaged
 over the condition's scenes. The last column is exact perception's IoU from the same frame
-the network sees (1 for a noiseless frame, the label's own): what the frame still tells
+the network sees (about 1 for a noiseless frame, the label's own): what the frame still tells
 without a network. Needs torch.
 """
 
