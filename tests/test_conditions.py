@@ -289,3 +289,30 @@ def test_the_suite_refuses_a_mixed_folder_before_any_work(tmp_path: Path) -> Non
     with pytest.raises(ValueError, match="another condition"):
         suite(out, ["dar"], ["paper", "camera-jitter"], [2], 1, workers=1, progress=False)
     assert not condition_folder(out, "paper").exists()
+
+
+def test_an_interrupted_suite_keeps_its_episodes_and_resumes(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from laxray.bench import Interrupted
+    from laxray.bench import runner as runner_mod
+
+    real = runner_mod.run_task
+    calls = {"n": 0}
+
+    def flaky(task):
+        calls["n"] += 1
+        if calls["n"] == 4:  # the second condition's second episode
+            raise KeyboardInterrupt
+        return real(task)
+
+    out = tmp_path / "suite"
+    small = {"policies": ["dar"], "conditions": ["paper", "aspect-2:1"], "counts": [2],
+             "scenes": 2}
+    monkeypatch.setattr(runner_mod, "run_task", flaky)
+    with pytest.raises(Interrupted) as exc:
+        suite(out, workers=1, progress=False, **small)
+    assert exc.value.args[0] == 3  # every episode this invocation stored, over both conditions
+    assert len(list(ResultStore(condition_folder(out, "paper")).records())) == 2
+    assert len(list(ResultStore(condition_folder(out, "aspect-2:1")).records())) == 1
+    monkeypatch.setattr(runner_mod, "run_task", real)
+    assert suite(out, workers=1, progress=False, **small).computed == 1

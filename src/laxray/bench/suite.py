@@ -26,7 +26,14 @@ from ..scene import write_atomic
 from . import benchmark, check_folder
 from .conditions import SUITE_CONDITIONS, condition_slug, get_condition
 from .report import Cell, cells, select
-from .runner import DEFAULT_POLICIES, PAPER_COUNTS, PAPER_SCENES, make_tasks, pending
+from .runner import (
+    DEFAULT_POLICIES,
+    PAPER_COUNTS,
+    PAPER_SCENES,
+    Interrupted,
+    make_tasks,
+    pending,
+)
 from .store import ResultStore
 
 #: What the progress bar says until the first episode is in.
@@ -252,6 +259,8 @@ def suite(out: str | os.PathLike, policies: Sequence[str] = DEFAULT_POLICIES,
                             address=address, progress=False, command=command,
                             condition=name, on_episode=tick)
             computed += res.computed
+    except Interrupted as exc:  # say how many this invocation kept, over every condition
+        raise Interrupted(computed + (exc.args[0] if exc.args else 0)) from None
     finally:
         if bar is not None:
             bar.close()

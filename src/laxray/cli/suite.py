@@ -97,8 +97,8 @@ def cmd_suite(args: argparse.Namespace) -> int:
                     address=args.address, progress=not args.no_progress, command=command)
     except Interrupted as exc:
         kept = plural(exc.args[0] if exc.args else 0, "new episode")
-        print(f"laxray: interrupted; {kept} of the last condition kept under {folder}/; run "
-              "the same command to resume", file=sys.stderr)
+        print(f"laxray: interrupted; {kept} kept under {folder}/; run the same command to "
+              "resume", file=sys.stderr)
         return 130
     except ValueError as exc:  # a condition folder holding another kind of episodes
         raise CLIError(str(exc)) from None
