@@ -49,6 +49,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  clearance: float = 0.005, min_distance: float = 0.01,
                  max_distance: float = 0.3, touch: float = 0.02, max_group: int = 3,
                  fractions: tuple[float, ...] = (1.0, 0.5), sweep: bool = False,
+                 plate: bool = False,
                  wall_margin: float = 0.0) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
@@ -74,6 +75,11 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     wall_margin : float
         Room left between a body pushed towards a wall and the wall, metres (a blade's width
         and its clearances, 0.02, keeps the body pushable back).
+    plate : bool
+        Shorten a push so that the blade's plate, which runs from the open front to its tip,
+        stops short of every seen body (and the target's seen pixels) it would otherwise sweep
+        along: in front of the pushed body, on the side it goes (both worlds push what the
+        plate meets; the predictions move only the planned bodies).
     sweep : bool
         Also offer, for every body and direction, the push all the way: the blade goes on
         until the row it pushes (every seen body met in turn) is packed against the wall, or
@@ -130,6 +136,9 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 break
             # the bodies of a group must all be able to move: the room is the last one's
             longest = min(room, max_distance)
+            if plate:
+                longest = min(longest, _plate_room(pts, owner, set(group), direction, xs,
+                                                   y_tip, t2, clearance) - clearance - closing)
             if longest < min_distance:
                 continue
             seen = set()
@@ -145,6 +154,18 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                                   (float(xs), float(y_tip)), clearance + closing,
                                   tuple(group[1:])))
     return out
+
+
+def _plate_room(pts: np.ndarray, owner: np.ndarray, group: set[int], direction: str,
+                xs: float, y_tip: float, t2: float, clearance: float) -> float:
+    """How far the blade's plate (from the front to ``y_tip``, centred at ``xs``) travels
+    before it meets a seen point of anything but ``group``, less ``clearance``."""
+    other = ~np.isin(owner, list(group)) & (pts[:, 1] < y_tip)
+    if direction == "right":
+        ahead = other & (pts[:, 0] > xs - t2)
+        return float(pts[ahead, 0].min() - (xs + t2) - clearance) if ahead.any() else math.inf
+    ahead = other & (pts[:, 0] < xs + t2)
+    return float((xs - t2) - pts[ahead, 0].max() - clearance) if ahead.any() else math.inf
 
 
 def _sweep(v: BodyView, direction: str, xs: float, y_tip: float, pts: np.ndarray,

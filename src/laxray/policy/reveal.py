@@ -19,8 +19,11 @@ probability that the target will be at least ``success`` visible.
   push that merely keeps it available. Below the root only the ``beam`` pushes of highest
   ``R`` are expanded.
 * **Pushes.** The paper's candidates and more (:func:`~laxray.policy.options.push_options`):
-  a body touching another is pushed together with it (up to three bodies), the blade goes in
-  less deep where a neighbour blocks its usual way in, and a body pushed towards a wall stops
+  a body touching another is pushed together with it (up to three bodies), the blade's tip
+  goes in three quarters of the body's seen width behind its front (past its centre, so that
+  a round or turned body meets the blade's face, not its tip: in the MuJoCo world a body
+  touched at the tip slips past it, docs/worlds.md), less deep where a neighbour blocks
+  that way in, and a body pushed towards a wall stops
   a blade's width (plus clearances, 0.02 m) short of it, so that it can be pushed back. A push
   that would cover the visible part of the target more is taken only when no other is left.
 * **Risk.** The prediction cannot see a push run a body into the hidden target or jam it
@@ -33,8 +36,10 @@ probability that the target will be at least ``success`` visible.
 Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share
 of the surviving poses, then to the longer push. Three further ideas are options, off by
 default because they did no better on the benchmark (docs/results.md): shorter pushes
-(``fractions``), pushes all the way to the wall (``sweep``) and counting poses a push would
-run into as not revealed (``collisions``).
+(``fractions``), pushes all the way to the wall (``sweep``), counting poses a push would
+run into as not revealed (``collisions``), pushes shortened where the blade's plate would
+sweep a seen body along (``plate``) and a memory that lets the target have moved a grid step
+(``memory_slack``).
 """
 
 from __future__ import annotations
@@ -91,9 +96,16 @@ class Reveal(Policy):
     chains, fractions, insertions, sweep, wall_margin
         Passed to :func:`~laxray.policy.options.push_options` (``chains=False`` plans one body
         per push, as the paper does; ``fractions=(1.0, 0.5)`` also offers every push at half
-        its length; ``insertions=(0.5,)`` one blade depth).
+        its length; ``insertions=(0.5,)`` one blade depth, the paper's centre depth).
     memory : bool
         Keep the poses consistent with *every* view so far (False: with the current view only).
+    plate : bool
+        Shorten pushes so the blade's plate stops short of the seen bodies it would sweep
+        along (:func:`~laxray.policy.options.push_options`).
+    memory_slack : int
+        Grid steps (across and into the shelf, any rotation) by which the remembered poses are
+        grown before each new view is applied: a target nudged by a push, which FOSS never does
+        but a physical world may, stays in the belief. 0: the strict memory.
     collisions : bool
         Count a pose as not revealed by a push that would run into it (the blade or a pushed
         body sweeping through the pose's footprint): the prediction's "nothing behind" is wrong
@@ -114,9 +126,10 @@ class Reveal(Policy):
     def __init__(self, horizon: int = 2, beam: int = 6, success: float = 0.9,
                  depth_tol: float = 0.005, discount: float = 0.8, chains: bool = True,
                  fractions: tuple[float, ...] = (1.0,),
-                 insertions: tuple[float, ...] = (0.5, 0.2), memory: bool = True,
+                 insertions: tuple[float, ...] = (0.75, 0.5, 0.2), memory: bool = True,
                  collisions: bool = False, sweep: bool = False, wall_margin: float = 0.02,
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
+                 memory_slack: int = 0, plate: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -141,6 +154,8 @@ class Reveal(Policy):
         self.fractions = tuple(fractions)
         self.insertions = tuple(insertions)
         self.memory = memory
+        self.memory_slack = int(memory_slack)
+        self.plate = bool(plate)
         self.collisions = collisions
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
@@ -164,7 +179,7 @@ class Reveal(Policy):
         """The widened push set."""
         return push_options(obs, views, max_group=3 if self.chains else 1,
                             fractions=self.fractions, insertions=self.insertions,
-                            sweep=self.sweep, wall_margin=self.wall_margin)
+                            sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate)
 
     def _occupancy(self) -> ExactOccupancy:
         if isinstance(self.perception, ExactPerception):
@@ -179,7 +194,10 @@ class Reveal(Policy):
         if not self.memory or self._alive is None or len(self._alive) != len(keep):
             alive = keep
         else:
-            alive = self._alive & keep
+            prior = self._alive
+            if self.memory_slack > 0:
+                prior = _dilate(prior, table, self.memory_slack)
+            alive = prior & keep
             if not alive.any():  # the views contradict each other: trust the latest
                 alive = keep
         self._alive = alive
@@ -293,6 +311,23 @@ class Reveal(Policy):
         table, poses = self.surviving(obs)
         order = self.order(obs, table, poses, actions, views)
         return order[0] if order else None
+
+
+def _dilate(alive: np.ndarray, table: PoseTable, steps: int) -> np.ndarray:
+    """Poses within ``steps`` grid steps (across and into the shelf, any rotation) of an alive
+    pose: where a target nudged by a push (a physical world's, not FOSS's) can be now."""
+    poses = table.poses
+    nrot = len(np.unique(np.round(poses[:, 2], 9)))
+    n = len(poses) // max(nrot, 1)
+    nx = len(np.unique(np.round(poses[:n, 0], 9)))
+    ny = n // max(nx, 1)
+    if nrot * nx * ny != len(poses):
+        return alive  # not a regular grid: no slack
+    grid = alive.reshape(nrot, nx, ny).any(axis=0)
+    from scipy.ndimage import binary_dilation
+
+    grown = binary_dilation(grid, np.ones((2 * steps + 1, 2 * steps + 1), bool))
+    return np.broadcast_to(grown, (nrot, nx, ny)).reshape(-1)
 
 
 @register("reveal")
