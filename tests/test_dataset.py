@@ -43,6 +43,48 @@ def test_labels_cover_the_true_target(small: Path) -> None:
             assert (occ[z["target_mask"][i]] > 0).mean() > 0.9
 
 
+def test_labels_are_the_plain_pose_counts_unless_bare_shelf_is_asked() -> None:
+    from laxray import Camera, Shelf
+    from laxray.perception.occupancy import bare_shelf_pixels
+
+    plain = scene_samples(DatasetSpec(scenes=1, views=2, seed=5), 0)
+    zeroed = scene_samples(DatasetSpec(scenes=1, views=2, seed=5, bare_shelf=True), 0)
+    for a, b in zip(plain, zeroed, strict=True):
+        np.testing.assert_array_equal(a["depth_mm"], b["depth_mm"])
+        K = a["K"].astype(float)  # noqa: N806
+        cam = Camera(256, 256, K[0, 0], K[1, 1], K[0, 2], K[1, 2],
+                     a["camera_to_world"].astype(float))
+        # the labels differ only where the stored image shows the bare shelf (its depth is in
+        # whole millimetres: half a millimetre more tolerance), and are zero there
+        bare = bare_shelf_pixels(a["depth_mm"] / 1000.0, cam, Shelf(), 0.0055, a["target_mask"])
+        differ = a["occupancy"] != b["occupancy"]
+        assert differ.any() and not (differ & ~bare).any()
+        assert not b["occupancy"][differ].any()
+
+
+def test_manifests_from_before_the_bare_shelf_option_are_accepted(tmp_path: Path) -> None:
+    spec = DatasetSpec(scenes=1, views=1, seed=5)
+    make_dataset(tmp_path, spec)
+    path = tmp_path / "manifest.json"
+    m = json.loads(path.read_text())
+    del m["spec"]["bare_shelf"]
+    path.write_text(json.dumps(m))
+    assert make_dataset(tmp_path, spec)["complete"]
+    with pytest.raises(ValueError, match="other settings"):
+        make_dataset(tmp_path, DatasetSpec(scenes=1, views=1, seed=5, bare_shelf=True))
+
+
+def test_bare_shelf_labels_from_the_command_line(tmp_path: Path) -> None:
+    out = tmp_path / "zeroed"
+    argv = ["dataset", "--scenes", "1", "--views", "1", "--seed", "5", "--bare-shelf",
+            "--out", str(out), "--no-progress"]
+    assert main(argv) == 0
+    assert json.loads((out / "manifest.json").read_text())["spec"]["bare_shelf"] is True
+    ours = load_shard(out / "train-00000.npz")["occupancy"][0]
+    spec = DatasetSpec(scenes=1, views=1, seed=5, bare_shelf=True)
+    np.testing.assert_array_equal(ours, scene_samples(spec, 0)[0]["occupancy"])
+
+
 def test_targets_cycle_through_the_five_aspects() -> None:
     spec = DatasetSpec(scenes=5, views=1)
     sizes = [tuple(scene_samples(spec, i)[0]["target_size"]) for i in range(5)]

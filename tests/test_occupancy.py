@@ -1,4 +1,5 @@
-"""Exact occupancy: the true pose is always kept; fusion and entropy follow the paper."""
+"""Exact occupancy: the true pose is always kept, the bare shelf carries no mass; fusion and
+entropy follow the paper."""
 
 from __future__ import annotations
 
@@ -19,7 +20,14 @@ from laxray.perception.belief import (
     entropy,
     fuse_min,
 )
-from laxray.perception.occupancy import PAPER_GRID, ExactOccupancy, GridSpec, pose_table
+from laxray.perception.occupancy import (
+    PAPER_GRID,
+    ExactOccupancy,
+    GridSpec,
+    bare_shelf_pixels,
+    pose_table,
+)
+from laxray.render import background
 
 
 def nearest_pose(table, scene, grid: GridSpec) -> int:
@@ -36,6 +44,18 @@ def nearest_pose(table, scene, grid: GridSpec) -> int:
     return int(cand[np.argmin(d)])
 
 
+def shows_bare_shelf(obs) -> np.ndarray:
+    """Ground truth: pixels where the renderer drew the empty shelf (segmentation 0) at the
+    empty shelf's depth (float32 rounding)."""
+    bg = background(obs.camera, obs.shelf)[0]
+    return (obs.segmentation == 0) & (np.abs(obs.depth - bg) <= 1e-4 * bg)
+
+
+def target_alone_depth(scene, camera=None) -> np.ndarray:
+    """The true target's own surface depth on every pixel (the shelf's elsewhere)."""
+    return render(replace(scene, bodies=(scene.target,)), camera).depth
+
+
 def check_true_pose_kept(seed, n, max_visible, jitter):
     scene = generate_scene(n, seed, max_visible=max_visible, camera_jitter=jitter)
     obs = render(scene)
@@ -48,6 +68,19 @@ def check_true_pose_kept(seed, n, max_visible, jitter):
     assert p.sum() == pytest.approx(1.0)
     # the true location carries mass on (nearly) all of its pixels
     assert (p[obs.amodal_mask] > 0).mean() >= 0.95
+    # no mass where the camera sees the bare shelf at its own depth (the issue asks <= 1 %;
+    # the zeroing makes it none)
+    bare = shows_bare_shelf(obs)
+    assert bare.any()
+    assert p[bare].sum() <= 0.01
+    assert not p[bare].any()
+    # exact up to depth_tol: the depth-only test takes a true target pixel only where the
+    # target's own surface lies within depth_tol of the empty shelf's
+    zeroed = occ.bare(obs.without_truth()) & obs.amodal_mask
+    bg = background(obs.camera, obs.shelf)[0]
+    own = target_alone_depth(scene)
+    assert (own[zeroed] >= bg[zeroed] - occ.depth_tol).all()
+    assert not (zeroed & obs.target_mask).any()
 
 
 @settings(max_examples=300)
@@ -60,6 +93,100 @@ def test_true_pose_is_always_kept(seed, n, max_visible):
 @given(st.integers(0, 1_000_000), st.sampled_from([2, 8]), st.sampled_from([0.0, 0.6]))
 def test_true_pose_is_kept_from_jittered_cameras(seed, n, max_visible):
     check_true_pose_kept(seed, n, max_visible, jitter=True)
+
+
+def test_bare_shelf_is_zeroed_and_nothing_else_changes():
+    scene = generate_scene(6, 41)
+    obs = render(scene).without_truth()
+    on, off = ExactOccupancy(), ExactOccupancy(bare_shelf=False)
+    counts, cons = on.counts(obs)
+    plain, _ = off.counts(obs)
+    bare = on.bare(obs)
+    assert off.bare(obs) is None
+    # the same pose set; the sum of its masks, less the bare pixels
+    np.testing.assert_array_equal(cons.keep, off.consistency(obs).keep)
+    np.testing.assert_array_equal(counts, np.where(bare, 0.0, plain))
+    # the old sum put a good share of its mass there
+    assert plain[bare].sum() > 0.01 * plain.sum()
+    np.testing.assert_allclose(on(obs), counts / counts.sum())
+
+
+def test_bare_shelf_pixels_from_depth_alone():
+    scene = generate_scene(4, 7, max_visible=0.6)
+    obs = render(scene)
+    bg = background(obs.camera, obs.shelf)[0]
+    bare = bare_shelf_pixels(obs.depth, obs.camera, obs.shelf, 0.005, obs.target_mask)
+    # every pixel the renderer drew as bare shelf, and only pixels within 5 mm of the shelf
+    assert bare[shows_bare_shelf(obs)].all()
+    assert (obs.depth[bare] >= bg[bare] - 0.005).all()
+    assert not (bare & obs.target_mask).any()
+    # a missing reading is unknown, not bare; a reading deeper than the shelf is bare
+    depth = obs.depth.copy()
+    v, u = np.argwhere(bare)[len(np.argwhere(bare)) // 2]
+    depth[v, u] = np.nan
+    depth[v, u + 1] += 0.05
+    again = bare_shelf_pixels(depth, obs.camera, obs.shelf, 0.005, obs.target_mask)
+    assert not again[v, u] and again[v, u + 1]
+    nan_obs = replace(obs.without_truth(), depth=depth)
+    assert ExactPerception(allow_missing=True).update(nan_obs).p.sum() == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="camera is 256 x 256"):
+        bare_shelf_pixels(obs.depth[:10], obs.camera, obs.shelf)
+
+
+@settings(max_examples=10)
+@given(st.integers(0, 1_000_000), st.sampled_from([4, 8]))
+def test_predicted_views_put_no_mass_where_a_push_would_show_the_shelf(seed, n):
+    from laxray.policy.actions import body_views, candidates, predict
+
+    scene = generate_scene(n, seed)
+    obs = render(scene).without_truth()
+    perc = ExactPerception()
+    b0 = perc.update(obs)
+    views = body_views(obs)
+    by_label = {v.label: v for v in views}
+    bg = background(obs.camera, obs.shelf)[0].astype(np.float32)
+    preds = [predict(obs, a, by_label[a.label]) for a in candidates(obs, views=views)]
+    for pred, b in zip(preds, perc.update_many(preds, b0), strict=True):
+        # the pixels a push is predicted to uncover onto the empty shelf hold nothing
+        shown = (pred.depth == bg) & (obs.depth < bg - 0.005)
+        assert not b.p[shown].any() and not b.fused[shown].any()
+
+
+def test_pixels_seen_bare_stay_empty_under_pose_fusion():
+    from laxray import push
+
+    scene = generate_scene(4, 5)
+    for fusion in ("min", "poses"):
+        perc = ExactPerception(fusion=fusion)
+        obs = render(scene).without_truth()
+        b = perc.update(obs)
+        seen = perc.occupancy.bare(obs)
+        s = scene
+        for body in (1, 2, 3):
+            s, _ = push(s, body, "right", 0.1)
+            o = render(s).without_truth()
+            b = perc.update(o, b)
+            seen |= perc.occupancy.bare(o)
+            assert not b.fused[seen].any()
+
+
+def test_noisy_frames_keep_the_true_target_covered():
+    from laxray.perception.frame import robot_view
+    from laxray.sensor import PRIMESENSE
+
+    rng = np.random.default_rng(3)
+    perc = ExactPerception(allow_missing=True)
+    for seed in range(4):
+        scene = generate_scene(6, 900 + seed)
+        truth = render(scene)
+        noisy = robot_view(PRIMESENSE.apply_to_observation(truth, rng),
+                           PRIMESENSE.effective_sigma)
+        p = perc.update(noisy.without_truth()).p
+        assert (p[truth.amodal_mask] > 0).mean() >= 0.95
+        # the bare shelf that has a reading is still recognised through the noise (the
+        # projector's shadows beside the bodies have none: unknown, so they keep their mass)
+        bare = shows_bare_shelf(truth) & np.isfinite(noisy.depth)
+        assert p[bare].sum() <= 0.01
 
 
 def test_visible_target_concentrates_the_distribution():

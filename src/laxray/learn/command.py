@@ -35,6 +35,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="camera poses per scene (default 5, as the paper)")
     p.add_argument("--shard-size", type=_positive_int, default=16, metavar="N",
                    help="scenes per shard file (default 16)")
+    p.add_argument("--bare-shelf", action="store_true",
+                   help="zero the labels on pixels that show the bare shelf at its own depth, "
+                        "as exact occupancy does (default: the plain pose counts the shipped "
+                        "network was trained on; it zeroes those pixels at inference)")
     add_run_options(p)
     p.set_defaults(func=cmd_dataset)
     return p
@@ -51,7 +55,8 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     check_run_options(args)
     folder = Path(args.out)
     _check_out(folder)
-    spec = DatasetSpec(args.split, args.scenes, args.seed, args.views, args.shard_size)
+    spec = DatasetSpec(args.split, args.scenes, args.seed, args.views, args.shard_size,
+                       bare_shelf=args.bare_shelf)
     try:
         _check_existing(folder, spec)
     except ValueError as exc:

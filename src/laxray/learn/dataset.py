@@ -14,8 +14,13 @@ Each image stores what a network may see and the label it should predict:
 ``depth_mm`` (uint16, millimetres, 0 = no reading), ``target_mask`` (bool, the target's visible
 pixels), ``target_size`` (float32 ``(sx, sy, h)`` metres), ``K`` and ``camera_to_world``
 (float32), and ``occupancy`` (uint16): for every pixel, how many enumerated target poses
-consistent with the image cover it (:class:`~laxray.perception.occupancy.ExactOccupancy`);
-divided by its sum it is the exact ``p_t``. Also ``scene_index``, ``view`` and
+consistent with the image cover it (:class:`~laxray.perception.occupancy.ExactOccupancy`).
+By default (``bare_shelf=False``, the labels the shipped network was trained on) that count
+is not zeroed on the pixels that show the bare shelf at its own depth, which the exact
+``p_t`` is (:func:`~laxray.perception.occupancy.bare_shelf_pixels`): those pixels follow from
+the image alone, and :class:`~laxray.perception.learned.LearnedPerception` zeroes them in
+the network's output, so the network need not learn them. ``bare_shelf=True`` stores the
+zeroed count, divided by its sum the exact ``p_t``. Also ``scene_index``, ``view`` and
 ``visible_fraction`` (the true one, for analysis only).
 
 Shards are written atomically, one per ``shard_size`` scenes; a rerun of the same command skips
@@ -55,6 +60,7 @@ class DatasetSpec:
     shard_size: int = 16
     min_occluders: int = 2
     max_occluders: int = 8
+    bare_shelf: bool = False
 
     def __post_init__(self) -> None:
         if self.split not in SPLITS:
@@ -93,14 +99,13 @@ def scene_samples(spec: DatasetSpec, index: int) -> list[dict[str, Any]]:
     shelf = scene.shelf
     hw = shelf.width / 2
     floor = np.array([[-hw, 0, 0], [hw, 0, 0], [-hw, shelf.depth, 0], [hw, shelf.depth, 0]])
-    occ = ExactOccupancy()
+    occ = ExactOccupancy(bare_shelf=spec.bare_shelf)
     out = []
     for view in range(spec.views):
         cam = scene.camera.jittered(rng, keep_in_view=floor)
         obs = render(scene, cam)
         seen = obs.without_truth()
-        table = occ.table(seen)
-        counts = table.occupancy(occ.consistency(seen, table).keep)
+        counts, _ = occ.counts(seen)
         depth = np.where(np.isfinite(obs.depth), np.round(obs.depth * 1000.0), 0)
         out.append({
             "depth_mm": np.clip(depth, 0, 65535).astype(np.uint16),
@@ -142,7 +147,10 @@ def _check_existing(folder: Path, spec: DatasetSpec) -> dict[str, Any] | None:
         raise ValueError(f"{path} is not a readable dataset manifest: {exc}") from None
     if manifest.get("format") != FORMAT:
         raise ValueError(f"{path} is not a laxray occupancy dataset manifest")
-    if manifest.get("spec") != asdict(spec):
+    # manifests written before the bare_shelf option hold the old labels
+    old = manifest.get("spec")
+    old = {"bare_shelf": False, **old} if isinstance(old, dict) else old
+    if old != asdict(spec):
         raise ValueError(f"{folder} holds a dataset made with other settings "
                          f"({manifest.get('spec')}); use another folder")
     return manifest

@@ -16,6 +16,12 @@ renormalised ``P`` would instead make a push that empties the likeliest place lo
 the target never moves, so a pose once ruled out stays ruled out; the kept pose set is
 intersected over time and ``p'_t`` is the occupancy of the surviving poses, on the scale of the
 first view (so that it, too, only loses mass).
+
+Exact occupancy puts no mass on pixels that show the bare shelf at its own depth
+(:func:`~laxray.perception.occupancy.bare_shelf_pixels`). The camera and the target do not
+move, so a pixel once seen bare stays empty: min-fusion keeps its zero by itself, and pose-set
+fusion takes the pixel-wise minimum with the previous ``p'`` for the same reason (a pixel an
+earlier view showed bare is not filled again when a push hides it).
 """
 
 from __future__ import annotations
@@ -190,7 +196,8 @@ class ExactPerception:
             check_observation(obs, target_visible, self.allow_missing)
         table = self.table(obs)
         cons = self.occupancy.consistency(obs, table, depth, target_mask)
-        return self.fuse(table, cons.keep, prior, predicted)
+        return self.fuse(table, cons.keep, prior, predicted,
+                         self.occupancy.bare(obs, depth, target_mask))
 
     def update_many(self, observations: list[Observation], prior: Belief | None,
                     ) -> list[Belief]:
@@ -199,10 +206,11 @@ class ExactPerception:
                 for o in observations]
 
     def fuse(self, table: PoseTable, keep: np.ndarray, prior: Belief | None,
-             predicted: bool = False) -> Belief:
-        """The belief after an observation that keeps the poses ``keep``."""
+             predicted: bool = False, bare: np.ndarray | None = None) -> Belief:
+        """The belief after an observation that keeps the poses ``keep`` and shows the bare
+        shelf on the pixels ``bare`` (None: none)."""
         step = 1 if prior is None else prior.step + 1
-        raw = table.occupancy(keep)
+        raw = table.occupancy(keep, bare)
         total = float(raw.sum())
         p = raw / total if total > 0 else raw
         if self.fusion == "poses":
@@ -210,9 +218,11 @@ class ExactPerception:
             alive = keep if fresh else keep & prior.alive
             scale = total if fresh else prior.scale
             if (not alive.any() and not predicted) or scale <= 0:
-                alive, scale = keep, total  # the history contradicts the view: start over
-            fused = raw if alive is keep else table.occupancy(alive)
+                alive, scale, fresh = keep, total, True  # the history contradicts the view
+            fused = raw if alive is keep else table.occupancy(alive, bare)
             fused = fused / scale if scale > 0 else fused
+            if not fresh and bare is not None:
+                fused = np.minimum(fused, prior.fused)  # pixels seen bare before stay empty
             return Belief.from_fused(p, fused, alive, "poses", step, scale)
         fused = fuse_min(p, None if prior is None else prior.fused, fallback=not predicted)
         return Belief.from_fused(p, fused, keep, "min", step)

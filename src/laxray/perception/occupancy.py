@@ -18,6 +18,20 @@ Because core is inside the truth and the truth inside grown, the grid pose neare
 pose always passes both tests: the true location always carries mass, whatever the grid. A finer
 grid makes core and grown tighter and the distribution sharper. ``p_t`` is the sum of the kept
 poses' amodal masks, normalised. The test for all poses is one compiled pass over their pixels.
+
+**Bare shelf.** A kept grid pose's whole amodal mask is summed although only its core had to
+be hidden, so the sum spills onto pixels where the camera sees the empty shelf (floor, walls,
+back) at the empty shelf's own depth (:func:`laxray.render.background`). No target can cover
+such a pixel: a target there stands in front of that surface, and the first surface along the
+ray would be the target's (or something nearer), not the shelf. ``p_t`` is therefore zeroed
+on every pixel whose observed depth is at least the empty shelf's depth less ``depth_tol``
+(:func:`bare_shelf_pixels`), before normalising. The test uses depth alone (a real frame has no
+segmentation); a pixel without a reading (NaN) is unknown, not bare, and the target's own
+visible pixels are never bare. It is exact up to the pose test's own tolerance: along the ray
+the first surface is at the observed depth, which is no deeper than a target covering the
+pixel (seen, or hidden by something nearer), so the true target loses a pixel only where its
+own surface lies within ``depth_tol`` of the empty shelf's, where the pose test, too, takes
+the two for one surface.
 """
 
 from __future__ import annotations
@@ -32,7 +46,7 @@ import numpy as np
 from ..camera import Camera
 from ..geometry import box_vertices
 from ..observation import Observation
-from ..render import _hit, _pixel_box
+from ..render import _hit, _pixel_box, background
 from ..scene import Shelf
 
 
@@ -134,6 +148,57 @@ def _consistency(depth_flat, mask_flat, n_mask, core_index, core_depth, core_sta
 
 
 @nb.njit(cache=True)
+def _bare(depth_flat, mask_flat, background_flat, tol):
+    """Pixels read at least as deep as the empty shelf less ``tol`` (NaN compares false)."""
+    out = np.zeros(depth_flat.shape[0], dtype=np.bool_)
+    for p in range(depth_flat.shape[0]):
+        out[p] = depth_flat[p] >= background_flat[p] - tol and not mask_flat[p]
+    return out
+
+
+def bare_shelf_pixels(depth: np.ndarray, camera: Camera, shelf: Shelf, tol: float = 0.005,
+                      target_mask: np.ndarray | None = None) -> np.ndarray:
+    """Pixels that show the bare shelf at its own depth, where no target can be.
+
+    Parameters
+    ----------
+    depth : numpy.ndarray
+        ``(h, w)`` observed (or predicted) depth, metres; NaN where there is no reading.
+    camera : Camera
+        The camera that took it.
+    shelf : Shelf
+        The shelf's interior size.
+    tol : float
+        A reading at least the empty shelf's depth (:func:`laxray.render.background`, cached per
+        camera and shelf) less ``tol`` counts as the shelf. One-sided: a reading deeper than
+        the shelf also says nothing stands in front of it.
+    target_mask : numpy.ndarray, optional
+        The target's visible pixels, never bare.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(h, w)`` bool. NaN readings (unknown) and pixels outside the shelf's view are False.
+    """
+    bg = background(camera, shelf)[0]
+    d = np.ascontiguousarray(depth, dtype=np.float32)
+    if d.shape != bg.shape:
+        raise ValueError(f"depth image is {d.shape[1]} x {d.shape[0]} but the camera is "
+                         f"{bg.shape[1]} x {bg.shape[0]}")
+    m = (np.zeros(d.size, dtype=bool) if target_mask is None
+         else np.ascontiguousarray(target_mask, dtype=bool).ravel())
+    return _bare(d.ravel(), m, bg.ravel(), float(tol)).reshape(bg.shape)
+
+
+@nb.njit(cache=True)
+def _zero(acc, exclude_flat):
+    """``acc[exclude] = 0`` in place (numpy's boolean assignment is 20 times slower here)."""
+    for p in range(acc.shape[0]):
+        if exclude_flat[p]:
+            acc[p] = 0.0
+
+
+@nb.njit(cache=True)
 def _accumulate(index, start, keep, npix):
     acc = np.zeros(npix)
     for i in range(keep.shape[0]):
@@ -187,9 +252,14 @@ class PoseTable:
         m[self.index[self.start[i]:self.start[i + 1]]] = True
         return m.reshape(self.shape)
 
-    def occupancy(self, keep: np.ndarray) -> np.ndarray:
-        """Sum of the kept poses' amodal masks (unnormalised), shape ``shape``."""
+    def occupancy(self, keep: np.ndarray, exclude: np.ndarray | None = None) -> np.ndarray:
+        """Sum of the kept poses' amodal masks (unnormalised), shape ``shape``.
+
+        ``exclude`` (bool, shape ``shape``): pixels set to zero, e.g. :func:`bare_shelf_pixels`.
+        """
         acc = _accumulate(self.index, self.start, keep, self.shape[0] * self.shape[1])
+        if exclude is not None:
+            _zero(acc, np.ascontiguousarray(exclude, dtype=bool).ravel())
         return acc.reshape(self.shape)
 
 
@@ -299,12 +369,17 @@ class ExactOccupancy:
     mask_tol : float
         Share of the observed target pixels that may fall outside a pose's grown mask (noise in
         the target mask).
+    bare_shelf : bool
+        Put no mass on pixels that show the bare shelf at its own depth (within
+        ``depth_tol``; :func:`bare_shelf_pixels`). Off gives the plain sum of the kept poses' masks
+        (the labels the shipped network was trained on).
     """
 
     grid: GridSpec | None = None
     depth_tol: float = 0.005
     core_tol: float = 0.02
     mask_tol: float = 0.02
+    bare_shelf: bool = True
 
     def table(self, obs: Observation) -> PoseTable:
         """The pose table for this observation's camera, shelf and target."""
@@ -330,10 +405,27 @@ class ExactOccupancy:
             keep = badness <= badness.min() + 1e-9
         return Consistency(keep, violations, missing, fallback)
 
+    def bare(self, obs: Observation, depth: np.ndarray | None = None,
+             target_mask: np.ndarray | None = None) -> np.ndarray | None:
+        """Pixels of the observation (or a predicted depth and mask) where no target can be:
+        :func:`bare_shelf_pixels` at ``depth_tol``; None when ``bare_shelf`` is off."""
+        if not self.bare_shelf:
+            return None
+        return bare_shelf_pixels(obs.depth if depth is None else depth, obs.camera, obs.shelf,
+                          self.depth_tol, obs.target_mask if target_mask is None else target_mask)
+
+    def counts(self, obs: Observation, table: PoseTable | None = None,
+               depth: np.ndarray | None = None, target_mask: np.ndarray | None = None,
+               ) -> tuple[np.ndarray, Consistency]:
+        """Unnormalised occupancy (kept poses covering each pixel, bare shelf zeroed) and the
+        pose test it came from."""
+        table = table or self.table(obs)
+        cons = self.consistency(obs, table, depth, target_mask)
+        return table.occupancy(cons.keep, self.bare(obs, depth, target_mask)), cons
+
     def __call__(self, obs: Observation) -> np.ndarray:
         """The normalised 2D occupancy ``p_t`` of an observation."""
-        table = self.table(obs)
-        return normalise(table.occupancy(self.consistency(obs, table).keep))
+        return normalise(self.counts(obs)[0])
 
 
 def normalise(p: np.ndarray) -> np.ndarray:
