@@ -280,3 +280,26 @@ def test_shipped_network_agrees_with_exact_occupancy(seed: int) -> None:
     both = np.minimum(exact / exact.max(), learned / learned.max()).sum()
     either = np.maximum(exact / exact.max(), learned / learned.max()).sum()
     assert both / either > 0.3
+
+
+def test_learned_perception_puts_no_mass_on_the_bare_shelf() -> None:
+    from laxray.perception.occupancy import bare_shelf_pixels
+
+    scene = generate_scene(6, 300)
+    obs = render(scene).without_truth()
+    bare = bare_shelf_pixels(obs.depth, obs.camera, obs.shelf, 0.005, obs.target_mask)
+    raw = LearnedPerception(bare_shelf=False).update(obs).p
+    assert raw[bare].sum() > 0  # the network, trained on plain pose counts, puts mass there
+    perc = LearnedPerception()
+    p = perc.update(obs).p
+    assert p.sum() == pytest.approx(1.0) and not p[bare].any()
+    np.testing.assert_allclose(perc.occupancy(obs), p)
+    # batched predictions are zeroed the same way, each on its own image
+    shifted = obs.depth.copy()
+    shifted[bare] -= 0.05  # something stands in front of the shelf there now
+    from dataclasses import replace
+
+    other = replace(obs, depth=shifted)
+    many = perc.update_many([obs, other], None)
+    np.testing.assert_allclose(many[0].p, p, rtol=1e-4, atol=1e-9)  # batch rounding
+    assert many[1].p[bare].sum() > 0
