@@ -86,7 +86,7 @@ _MUJOCO_WORLD = "mujoco:friction=0.3"  # sim.world.world_spec("mujoco", friction
 #: Every condition by name, in the order tables list them.
 CONDITIONS: dict[str, Condition] = {c.name: c for c in (
     Condition(PAPER, "the paper's scenes: 0.07 m cube, paper occluders, default camera, "
-                     "noiseless frame, FOSS"),
+                     "noiseless frame"),
     Condition("aspect-1:2", "target box of aspect 1:2 (width:height), the cube's volume",
               target_aspect="1:2"),
     Condition("aspect-2:1", "target box of aspect 2:1 (width:height), the cube's volume",

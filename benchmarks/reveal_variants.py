@@ -1,0 +1,86 @@
+"""reveal with other parameters, on design scenes, in FOSS or in the MuJoCo world.
+
+How reveal's parameters are chosen (docs/results.md): on root seeds the benchmark does not
+report, each variant searches the same scenes, and the script prints its success, its success
+at the largest occluder count, its mean pushes over successful searches and the share of
+searches in which the world moved the target by 1 cm or more. Run from the repository root::
+
+    python benchmarks/reveal_variants.py --world mujoco --seeds 13 21 --counts 6 8 --scenes 25 \
+        --variant '{}' --variant '{"insertions": [0.75, 0.5, 0.2]}'
+
+Each ``--variant`` is a JSON object of :class:`laxray.policy.reveal.Reveal` keyword arguments
+(``{}``: the defaults).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+
+import numpy as np
+from speed_search import machine
+
+from laxray.bench.runner import scene_seed
+from laxray.policy.reveal import Reveal
+from laxray.search import search
+from laxray.sim.generate import generate_scene
+from laxray.sim.world import make_world
+
+
+def run(variant: dict, world: str, friction: float, seeds: list[int], counts: list[int],
+        scenes: int) -> dict:
+    """Search every design scene with ``Reveal(**variant)``; the figures of one row."""
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in variant.items()}
+    found, big, pushes, moved = [], [], [], []
+    t0 = time.perf_counter()
+    for seed in seeds:
+        for n in counts:
+            for i in range(scenes):
+                s = scene_seed(seed, n, i)
+                w = make_world(world, **({"friction": friction} if world == "mujoco" else {}))
+                ep = search(generate_scene(n, s), Reveal(**kwargs), world=w, world_seed=s)
+                w.close()
+                found.append(ep.success)
+                if n == max(counts):
+                    big.append(ep.success)
+                if ep.success:
+                    pushes.append(ep.steps)
+                shift = max([r.physics.get("target_shift", 0.0) for r in ep.records] or [0.0])
+                moved.append(shift >= 0.01)
+    return {"found": int(np.sum(found)), "of": len(found), "largest": float(np.mean(big)),
+            "pushes": float(np.mean(pushes)) if pushes else float("nan"),
+            "target_moved": float(np.mean(moved)), "seconds": time.perf_counter() - t0}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--world", choices=("foss", "mujoco"), default="mujoco")
+    p.add_argument("--friction", type=float, default=0.3, help="MuJoCo sliding friction")
+    p.add_argument("--seeds", type=int, nargs="+", default=[13, 21])
+    p.add_argument("--counts", type=int, nargs="+", default=[6, 8])
+    p.add_argument("--scenes", type=int, default=25, help="scenes per seed and count")
+    p.add_argument("--variant", action="append", default=None, metavar="JSON",
+                   help="Reveal keyword arguments (repeat for several; default: {})")
+    args = p.parse_args(argv)
+    variants = [json.loads(v) for v in (args.variant or ["{}"])]
+    print(f"machine: {machine()}")
+    print("command: python benchmarks/reveal_variants.py "
+          + shlex.join(sys.argv[1:] if argv is None else argv))
+    world = args.world + (f" (friction {args.friction:g})" if args.world == "mujoco" else "")
+    print(f"world: {world}; root seeds {args.seeds}; counts {args.counts}; "
+          f"{args.scenes} scenes each\n")
+    print(f"| variant | found | found at {max(args.counts)} occ. | pushes | target moved "
+          ">= 1 cm | s |")
+    print("|---|---|---|---|---|---|")
+    for v in variants:
+        r = run(v, args.world, args.friction, args.seeds, args.counts, args.scenes)
+        print(f"| `{json.dumps(v)}` | {r['found']} of {r['of']} | {r['largest']:.1%} | "
+              f"{r['pushes']:.2f} | {r['target_moved']:.1%} | {r['seconds']:.0f} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
