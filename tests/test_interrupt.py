@@ -72,8 +72,9 @@ def test_search_interrupted(tmp_path: Path) -> None:
     scene = tmp_path / "s.json"
     subprocess.run([sys.executable, "-m", "laxray", "scene", "--occluders", "8", "--seed", "3",
                     "-o", str(scene)], check=True, capture_output=True)
-    # der-3 decides in seconds; at 100 % visible the search rarely ends before its budget
-    proc = _start(["search", str(scene), "--policy", "der-3", "--success", "1"], tmp_path)
+    # der-5 takes far longer than the interrupt's 4 s over its first decision (its lookahead
+    # grows with the power of 5), so the interrupt lands inside the search's own work
+    proc = _start(["search", str(scene), "--policy", "der-5", "--success", "1"], tmp_path)
     t0 = time.monotonic()
     rc, err = _interrupt(proc, lambda: time.monotonic() - t0 > 4.0)
     _check_one_line(rc, err)

@@ -72,6 +72,13 @@ def _label(p: str) -> str:
     return "oracle (sees the scene)" if p == "oracle" else p
 
 
+def _mean_text(values: list[float], scale: float, fmt: str, unit: str) -> str:
+    """The mean of the finite ``values`` (cells with episodes), or ``-`` when there is none."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return f"{scale * float(v.mean()):{fmt}}{unit}" if len(v) else "-"
+
+
 def markdown(table: dict[tuple[str, int], Cell], policies: Sequence[str],
              counts: Sequence[int]) -> str:
     """Table I's layout: per count, success and mean +- std pushes; then the averages."""
@@ -85,10 +92,10 @@ def markdown(table: dict[tuple[str, int], Cell], policies: Sequence[str],
                        f"{cell.std_steps:.2f})" if cell.episodes else "-")
         lines.append("| " + " | ".join(row) + " |")
     succ = ["mean success"] + [
-        f"{100 * np.nanmean([table[(p, c)].success_rate for c in counts]):.1f} %"
+        _mean_text([table[(p, c)].success_rate for c in counts], 100, ".1f", " %")
         for p in policies]
     steps = ["mean steps"] + [
-        f"{np.nanmean([table[(p, c)].mean_steps for c in counts]):.2f}" for p in policies]
+        _mean_text([table[(p, c)].mean_steps for c in counts], 1, ".2f", "") for p in policies]
     lines += ["| " + " | ".join(succ) + " |", "| " + " | ".join(steps) + " |"]
     eps = {c: table[(policies[0], c)].episodes for c in counts}
     note = ("Cells: success rate (mean +- standard deviation of pushes over successful "
