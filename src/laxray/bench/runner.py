@@ -110,10 +110,9 @@ def run_task(task: Task) -> dict[str, Any]:
     scene = get_condition(task.condition).scene(task.occluders, task.scene_seed)
     world: Any = "foss"
     if task.world:
-        from ..sim.world import make_world, parse_world_spec
+        from ..sim.world import make_world
 
-        name, options = parse_world_spec(task.world)
-        world = make_world(name, **options)
+        world = make_world(task.world)
     if task.policy == ORACLE_NAME:
         ep = oracle_search(scene, task.max_steps, task.success_at, world=world,
                            world_seed=task.scene_seed)

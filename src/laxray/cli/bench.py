@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 
 from ..bench.conditions import PAPER, condition_slug, get_condition
 from ..bench.runner import DEFAULT_POLICIES, PAPER_COUNTS, PAPER_SCENES, QUICK_SCENES
-from ..sim.world import WORLDS, parse_world_spec, world_spec
+from ..sim.world import WORLDS, world_spec
 from .common import (
     CLIError,
     add_perception_options,
@@ -19,12 +18,13 @@ from .common import (
     bench_policy_arg,
     check_out_folder,
     check_run_options,
+    checked_perception,
+    command_line,
     condition_arg,
-    make_cli_perception,
     make_cli_world,
-    perception_name,
     plural,
     positive_int_arg,
+    scene_count,
     seed_arg,
     world_options,
 )
@@ -102,9 +102,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     from ..bench import EpisodeFailed, Interrupted, benchmark
 
     check_run_options(args)
-    if args.quick and args.scenes is not None:
-        raise CLIError("give either --quick or --scenes")
-    scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
+    scenes = scene_count(args)
     cond = get_condition(args.condition)
     if cond.world and (args.world is not None or args.friction is not None
                        or args.friction_range is not None):
@@ -116,17 +114,13 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     world = world_spec(name, **options)
     run_world = world or cond.world
     if run_world:
-        run_name, run_options = parse_world_spec(run_world)
-        make_cli_world(run_name, run_options).close()  # MuJoCo and its renderer, first
+        make_cli_world(run_world).close()  # MuJoCo and its renderer, first
     folder = Path(args.out or default_out(world, cond.name))
     check_out_folder(folder)
-    perception = perception_name(args)
-    if perception != "exact":
-        make_cli_perception(args, args.fusion)  # torch and the weights, checked before any work
+    perception = checked_perception(args, args.fusion)
     policies = list(dict.fromkeys(args.policies))
     counts = list(dict.fromkeys(args.counts))
-    command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["benchmark"] else \
-        "laxray benchmark"
+    command = command_line("benchmark")
     try:
         res = benchmark(folder, policies, counts, scenes, args.seed, perception,
                         args.fusion, workers=args.workers, backend=args.backend,

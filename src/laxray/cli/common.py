@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -438,13 +439,15 @@ def world_options(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     return name, options
 
 
-def make_cli_world(name: str, options: dict[str, Any]):
-    """Build the world now (before any long work), a missing MuJoCo or GL as a
-    :class:`CLIError` that names the fix."""
-    from ..sim.world import make_world
+def make_cli_world(world: str, options: dict[str, Any] | None = None):
+    """Build the world (a name with ``options``, or a spec such as ``"mujoco:friction=0.3"``)
+    now, before any long work, a missing MuJoCo or GL as a :class:`CLIError` that names the
+    fix."""
+    from ..sim.world import make_world, parse_world_spec
 
+    name = parse_world_spec(world)[0]
     try:
-        return make_world(name, **options)
+        return make_world(world, **(options or {}))
     except ImportError as exc:
         raise CLIError(f"the {name} world cannot be loaded ({exc}); pip install "
                        f"'laxray[{name}]'") from None
@@ -485,3 +488,30 @@ def bench_policy_arg(text: str) -> str:
     if text.lower() == "oracle":
         return "oracle"
     return policy_arg(text, extra=("oracle",))
+
+
+def scene_count(args: argparse.Namespace) -> int:
+    """Scenes per count from ``--scenes`` / ``--quick`` (the paper's 200 by default)."""
+    from ..bench.runner import PAPER_SCENES, QUICK_SCENES
+
+    if args.quick and args.scenes is not None:
+        raise CLIError("give either --quick or --scenes")
+    return args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
+
+
+def checked_perception(args: argparse.Namespace, fusion: str = "min") -> str:
+    """:func:`perception_name`, with torch and a learned network's weights loaded once now,
+    so that a missing torch or a bad weights file fails before any long work."""
+    perception = perception_name(args)
+    if perception != "exact":
+        make_cli_perception(args, fusion)
+    return perception
+
+
+def command_line(command: str) -> str:
+    """The command line as it was typed (for a run's records), ``laxray COMMAND`` when this
+    process was not started as that command (the Python API, tests)."""
+    import shlex
+
+    args = sys.argv[1:]
+    return "laxray " + shlex.join(args) if args[:1] == [command] else f"laxray {command}"

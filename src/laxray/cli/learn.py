@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 
@@ -14,6 +13,7 @@ from .common import (
     check_out_folder,
     check_output_file,
     check_run_options,
+    command_line,
     plural,
     positive_int_arg,
     seed_arg,
@@ -73,8 +73,7 @@ def cmd_dataset(args: argparse.Namespace) -> int:
         from tqdm import tqdm
 
         bar = tqdm(total=spec.scenes, unit="scene", desc="dataset", dynamic_ncols=True)
-    command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["dataset"] else \
-        "laxray dataset"
+    command = command_line("dataset")
     try:
         manifest = make_dataset(folder, spec, workers=args.workers or os.cpu_count() or 1,
                                 backend=args.backend, address=args.address,
@@ -176,8 +175,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                              seed=args.seed)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["train"] else \
-        "laxray train"
+    command = command_line("train")
     try:
         meta = train(train_dir, val_dir, out, config, resume=args.resume,
                      progress=not args.no_progress, command=command,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import shlex
 import sys
 from pathlib import Path
 
@@ -17,12 +16,13 @@ from .common import (
     bench_policy_arg,
     check_out_folder,
     check_run_options,
+    checked_perception,
+    command_line,
     condition_arg,
-    make_cli_perception,
     make_cli_world,
-    perception_name,
     plural,
     positive_int_arg,
+    scene_count,
     seed_arg,
 )
 
@@ -71,26 +71,20 @@ def cmd_suite(args: argparse.Namespace) -> int:
     """Run the suite and print its robustness table."""
     from ..bench import EpisodeFailed, Interrupted, get_condition
     from ..bench.suite import suite
-    from ..sim.world import parse_world_spec
 
     check_run_options(args)
-    if args.quick and args.scenes is not None:
-        raise CLIError("give either --quick or --scenes")
-    scenes = args.scenes or (QUICK_SCENES if args.quick else PAPER_SCENES)
+    scenes = scene_count(args)
     conditions = list(dict.fromkeys(args.conditions))
     for name in conditions:  # MuJoCo and its renderer, before any work
         world = get_condition(name).world
         if world:
-            make_cli_world(*parse_world_spec(world)).close()
+            make_cli_world(world).close()
     folder = Path(args.out)
     check_out_folder(folder)
-    perception = perception_name(args)
-    if perception != "exact":
-        make_cli_perception(args, args.fusion)  # torch and the weights, before any work
+    perception = checked_perception(args, args.fusion)
     policies = list(dict.fromkeys(args.policies))
     counts = list(dict.fromkeys(args.counts))
-    command = "laxray " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["suite"] else \
-        "laxray suite"
+    command = command_line("suite")
     try:
         res = suite(folder, policies, conditions, counts, scenes, args.seed, perception,
                     args.fusion, workers=args.workers, backend=args.backend,

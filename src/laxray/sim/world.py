@@ -234,7 +234,9 @@ def parse_world_spec(spec: str) -> tuple[str, dict[str, Any]]:
 
 
 def make_world(world: str | World = "foss", **options: Any) -> World:
-    """A world by name (``foss`` or ``mujoco``, with its options), or the object itself.
+    """A world by name (``foss`` or ``mujoco``, with its options) or by the spec
+    :func:`world_spec` writes (``"mujoco:friction=0.3"``; ``""`` is FOSS), or the object
+    itself. Options given here add to (and override) a spec's.
 
     Raises
     ------
@@ -245,7 +247,8 @@ def make_world(world: str | World = "foss", **options: Any) -> World:
         if options:
             raise ValueError("world options are for a world given by name")
         return world
-    key = str(world).lower()
+    name, from_spec = parse_world_spec(str(world))
+    key = name.lower()
     if key not in _ENTRY_POINTS:
         raise ValueError(f"unknown world {world!r} (known: {', '.join(WORLDS)})")
-    return _factory(key)(**options)
+    return _factory(key)(**{**from_spec, **options})
