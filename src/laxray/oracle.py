@@ -101,8 +101,13 @@ def oracle_search(scene: Scene, max_steps: int = 10, success: float = 0.9,
     """
     blade = blade or Blade()
     if not (isinstance(world, str) and world.lower() == "foss"):
-        return _oracle_in_world(scene, make_world(world), max_steps, success, max_depth,
-                                budget, blade, world_seed)
+        w = world if isinstance(world, World) else make_world(world, blade=blade)
+        try:
+            return _oracle_in_world(scene, w, max_steps, success, max_depth, budget, blade,
+                                    world_seed)
+        finally:
+            if w is not world:
+                w.close()  # a world this made (a world object given stays the caller's)
     t0 = time.perf_counter()
     steps = plan(scene, success, min(max_depth, max_steps), budget, blade=blade)
     dt = time.perf_counter() - t0
@@ -159,5 +164,4 @@ def _oracle_in_world(scene: Scene, w: World, max_steps: int, success: float, max
     ep.success = truth.visible_fraction >= success
     if ep.success:
         ep.end = "revealed"
-    w.close()
     return ep

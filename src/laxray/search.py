@@ -25,7 +25,7 @@ from .policy.base import Policy, make_policy
 from .robot.sensor import SensorNoise
 from .scene import Scene
 from .sim.physics import Blade
-from .sim.world import FossWorld, Outcome, World, make_world
+from .sim.world import Outcome, World, make_world
 
 __all__ = ["PERCEPTIONS", "Episode", "StepRecord", "make_perception", "search"]
 
@@ -121,8 +121,7 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
     fusion : {"min", "poses"}
         History fusion for the named perception.
     blade : Blade, optional
-        The blade of the default FOSS world (its mid-height is the height of the blade path
-        in any world).
+        The blade of a world given by name (its mid-height is the height of the blade path).
     weights : str, optional
         Weights file for ``perception="learned"`` (default: the shipped network).
     noise : SensorNoise, optional
@@ -152,8 +151,7 @@ def search(scene: Scene, policy: str | Policy = "default", perception: str | Per
     perc = make_perception(perception, fusion, weights, allow_missing=noise is not None)
     pol.reset(perc)
     blade = blade or Blade()
-    w = FossWorld(blade) if isinstance(world, str) and world.lower() == "foss" else \
-        make_world(world)
+    w = world if isinstance(world, World) else make_world(world, blade=blade)
     w.reset(scene, seed=world_seed)
     mid_height = blade.z + 0.5 * blade.height
     rng = np.random.default_rng([int(noise_seed), 7])

@@ -44,7 +44,7 @@ from ..robot.sensor import PRIMESENSE, SensorNoise
 from ..scene import Scene, Shelf, load_scene
 from ..sim.generate import OCCLUDER_SETS, generate_scene
 from ..sim.physics import Blade
-from ..sim.world import FossWorld, World, make_world
+from ..sim.world import World, make_world
 from .spaces import (
     DIRECTIONS,
     MAX_SLOTS,
@@ -104,8 +104,7 @@ class ShelfSearchEnv(gym.Env):
     perception : str or Perception
         Occupancy model behind ``"P"`` and the picture (``"exact"`` or ``"learned"``).
     blade : Blade, optional
-        The blade of the FOSS world (its mid-height is the height of the blade path in any
-        world).
+        The blade of a world given by name (its mid-height is the height of the blade path).
     world : str or World
         Where the pushes happen and are judged: ``"foss"`` (default) or ``"mujoco"``
         (:mod:`laxray.sim.world`), or a world object.
@@ -158,10 +157,8 @@ class ShelfSearchEnv(gym.Env):
         self.success = float(success)
         self.max_slots = int(max_slots)
         self.blade = blade or Blade()
-        if isinstance(world, str) and world.lower() == "foss" and not world_options:
-            self.world: World = FossWorld(self.blade)
-        else:
-            self.world = make_world(world, **(world_options or {}))
+        self.world: World = world if isinstance(world, World) and not world_options else \
+            make_world(world, **{"blade": self.blade, **(world_options or {})})
         self.perception = _make_perception(perception)
         if self.fixed_scene is not None:
             self.shelf, camera = self.fixed_scene.shelf, self.fixed_scene.camera
