@@ -44,12 +44,28 @@ def _nearest_ahead(pts: np.ndarray, owner: np.ndarray, v: BodyView, direction: s
     return float(v.x_min - pts[k, 0]), int(owner[k])
 
 
+def chain_offset(pusher: BodyView, pushed: BodyView) -> float:
+    """How far off its centre line ``pushed`` is met by ``pusher``, from what is seen of both.
+
+    Each body's centre depth is estimated as its seen front plus half its seen width (its
+    half-depth; exact for a cylinder seen from the front). The offset is the difference of the
+    two centre depths over the sum of the half-depths: 0 when the push runs through both
+    centres, 1 when the bodies only graze. Pushed along x by a contact whose normal is that far
+    off the push, the next body slides away sideways or is left behind: over 763 touching pairs
+    of chain pushes on design scenes (root seeds 7 and 33) executed in the MuJoCo world, the
+    next body moved at least half as far as planned in 61 to 88 % of the pairs with an offset
+    below 0.5, and in 4 to 30 % of those above (docs/worlds.md).
+    """
+    hp, hq = max(pusher.width, 0.02) / 2, max(pushed.width, 0.02) / 2
+    return abs((pusher.y_front + hp) - (pushed.y_front + hq)) / (hp + hq)
+
+
 def push_options(obs: Observation, views: list[BodyView] | None = None,
                  blade: BladeSpec | None = None, insertions: tuple[float, ...] = (0.5, 0.2),
                  clearance: float = 0.005, min_distance: float = 0.01,
                  max_distance: float = 0.3, touch: float = 0.02, max_group: int = 3,
                  fractions: tuple[float, ...] = (1.0, 0.5), sweep: bool = False,
-                 plate: bool = False,
+                 plate: bool = False, hold: float | None = None, apart: str = "drop",
                  wall_margin: float = 0.0) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
@@ -80,6 +96,16 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         stops short of every seen body (and the target's seen pixels) it would otherwise sweep
         along: in front of the pushed body, on the side it goes (both worlds push what the
         plate meets; the predictions move only the planned bodies).
+    hold : float, optional
+        Plan a chain only where it holds together (:func:`chain_offset`): every next member's
+        seen centre depth within ``hold`` of the sum of the two bodies' half-depths of the one
+        pushing it; a chain that would come apart is not planned (the pushed body cannot go
+        without it). None: chains wherever bodies touch.
+    apart : str
+        What ``hold`` does with a chain that would come apart: ``"drop"`` does not plan it;
+        ``"leave"`` plans the same blade travel with only the members before the first that
+        would come apart carried along, the rest predicted to stay where they stand (left
+        behind or slid aside, as in the MuJoCo world).
     sweep : bool
         Also offer, for every body and direction, the push all the way: the blade goes on
         until the row it pushes (every seen body met in turn) is packed against the wall, or
@@ -90,6 +116,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     list of Action
         ``action.group`` lists the bodies carried along (empty for one body).
     """
+    if apart not in ("drop", "leave"):
+        raise ValueError(f"apart must be 'drop' or 'leave', got {apart!r}")
     views = body_views(obs) if views is None else views
     if not views:
         return []
@@ -122,10 +150,17 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
             group = [v.label]
             last = v
             closing = 0.0  # gaps the blade closes before the last body moves
+            cut, cut_closing = None, 0.0  # where the chain comes apart (apart="leave")
             while True:
                 gap, who = _nearest_ahead(pts, owner, last, direction, set(group), clearance)
                 wall = (hw - last.x_max) if direction == "right" else (last.x_min + hw)
                 if gap < wall and who > 0 and gap < touch and len(group) < max_group:
+                    if (hold is not None and cut is None
+                            and chain_offset(last, by_label[who]) > hold):
+                        if apart == "drop":
+                            room = -math.inf  # the chain would come apart: not planned
+                            break
+                        cut, cut_closing = len(group), closing  # carried up to here only
                     group.append(who)
                     closing += max(gap, 0.0)
                     last = by_label[who]
@@ -150,9 +185,14 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 seen.add(key)
                 # planned as if every body of the group moved by d (the first one moves the
                 # closed gaps further: a centimetre or two, within the prediction's slack)
-                out.append(Action(v.label, direction, float(d + clearance + closing),
-                                  (float(xs), float(y_tip)), clearance + closing,
-                                  tuple(group[1:])))
+                if cut is None:
+                    out.append(Action(v.label, direction, float(d + clearance + closing),
+                                      (float(xs), float(y_tip)), clearance + closing,
+                                      tuple(group[1:])))
+                else:  # the same blade travel, the bodies from the cut on left where they are
+                    out.append(Action(v.label, direction, float(d + clearance + closing),
+                                      (float(xs), float(y_tip)), clearance + cut_closing,
+                                      tuple(group[1:cut])))
     return out
 
 

@@ -102,6 +102,14 @@ class Reveal(Policy):
     plate : bool
         Shorten pushes so the blade's plate stops short of the seen bodies it would sweep
         along (:func:`~laxray.policy.options.push_options`).
+    chain_hold : float, optional
+        Plan a chain only where it holds together: the ``hold`` of
+        :func:`~laxray.policy.options.push_options` (0.5: the next body's seen centre within
+        half the two half-depths of the pushing body's; None: wherever bodies touch).
+    chain_apart : str
+        What becomes of a chain that would come apart: the ``apart`` of
+        :func:`~laxray.policy.options.push_options` (``"drop"``: not planned; ``"leave"``:
+        the same push, planned to carry only the members before the cut).
     memory_slack : int
         Grid steps (across and into the shelf, any rotation) by which the remembered poses are
         grown before each new view is applied: a target nudged by a push, which FOSS never does
@@ -129,7 +137,8 @@ class Reveal(Policy):
                  insertions: tuple[float, ...] = (0.75, 0.5, 0.2), memory: bool = True,
                  collisions: bool = False, sweep: bool = False, wall_margin: float = 0.02,
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
-                 memory_slack: int = 0, plate: bool = False,
+                 memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
+                 chain_apart: str = "drop",
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -156,6 +165,10 @@ class Reveal(Policy):
         self.memory = memory
         self.memory_slack = int(memory_slack)
         self.plate = bool(plate)
+        self.chain_hold = None if chain_hold is None else float(chain_hold)
+        if chain_apart not in ("drop", "leave"):
+            raise ValueError(f"chain_apart must be 'drop' or 'leave', got {chain_apart!r}")
+        self.chain_apart = chain_apart
         self.collisions = collisions
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
@@ -179,7 +192,8 @@ class Reveal(Policy):
         """The widened push set."""
         return push_options(obs, views, max_group=3 if self.chains else 1,
                             fractions=self.fractions, insertions=self.insertions,
-                            sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate)
+                            sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate,
+                            hold=self.chain_hold, apart=self.chain_apart)
 
     def _occupancy(self) -> ExactOccupancy:
         if isinstance(self.perception, ExactPerception):
