@@ -119,14 +119,25 @@ def test_command_modules_import_only_common_from_the_cli():
         assert cli <= {"laxray.cli.common"}, name
 
 
+#: FOSS as the planner's model: its push and its breadth-first planner, which a policy may
+#: run on scenes it imagined (never a world, never the true scene).
+MODEL = {"laxray.sim.physics", "laxray.sim.planner"}
+
+
 @pytest.mark.parametrize("layer", ["laxray.perception", "laxray.policy"])
 def test_perception_and_policy_never_import_a_world_or_a_door(layer):
     above = ("laxray.sim", "laxray.search", "laxray.oracle", "laxray.bench", "laxray.robot",
              "laxray.envs", "laxray.viz", "laxray.cli")
     for name, deps in GRAPH.items():
         if name == layer or name.startswith(layer + "."):
-            bad = [d for d in deps if d.startswith(above)]
+            bad = [d for d in deps if d.startswith(above) and d not in MODEL]
             assert bad == [], f"{name} imports {bad}"
+
+
+def test_the_planners_model_is_no_world():
+    for name in MODEL:
+        assert GRAPH[name] <= MODEL | {"laxray.geometry", "laxray.scene", "laxray.render",
+                                       "laxray.camera"}, f"{name} imports {GRAPH[name]}"
 
 
 def test_the_ground_floor_imports_nothing_above_it():

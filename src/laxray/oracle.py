@@ -12,79 +12,18 @@ fewer; a policy with other pushes (other distances or start points) could, rarel
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 from .motion import blade_path
 from .render import visible_fraction
 from .scene import Scene
 from .search import Episode, StepRecord, physics_record
 from .sim.physics import Blade, push
+from .sim.planner import OraclePush, plan
 from .sim.world import World, make_world
 
 ORACLE_NAME = "oracle"
 
-
-@dataclass(frozen=True)
-class OraclePush:
-    """One push of the oracle's plan."""
-
-    body: int
-    direction: str
-    distance: float
-
-
-def _key(scene: Scene) -> tuple:
-    return tuple((round(b.position[0], 3), round(b.position[1], 3)) for b in scene.bodies)
-
-
-def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 20000,
-         short: float = 0.1, blade: Blade | None = None) -> list[OraclePush] | None:
-    """The shortest push sequence found that reveals the target, or None.
-
-    Parameters
-    ----------
-    scene : Scene
-        The true scene.
-    success : float
-        Visible fraction to reach.
-    max_depth : int
-        Longest sequence searched.
-    budget : int
-        Pushes simulated at most.
-    short : float
-        The shorter of the two push distances tried.
-    blade : Blade, optional
-    """
-    blade = blade or Blade()
-    if visible_fraction(scene) >= success:
-        return []
-    frontier: list[tuple[Scene, list[OraclePush]]] = [(scene, [])]
-    seen = {_key(scene)}
-    spent = 0
-    for _ in range(max_depth):
-        nxt = []
-        for state, path in frontier:
-            for body in state.occluders:
-                for direction in ("left", "right"):
-                    for dist in (1.0, short):
-                        if spent >= budget:
-                            return None
-                        spent += 1
-                        new, r = push(state, body.id, direction, dist, blade=blade)
-                        if r.refused or not r.moved:
-                            continue
-                        k = _key(new)
-                        if k in seen:
-                            continue
-                        seen.add(k)
-                        step = path + [OraclePush(body.id, direction, dist)]
-                        if visible_fraction(new) >= success:
-                            return step
-                        nxt.append((new, step))
-        frontier = nxt
-        if not frontier:
-            return None
-    return None
+__all__ = ["ORACLE_NAME", "OraclePush", "oracle_search", "plan"]
 
 
 def oracle_search(scene: Scene, max_steps: int = 10, success: float = 0.9,

@@ -122,8 +122,8 @@ class Body:
     def position(self) -> tuple[float, float]:
         """Reference point: the centre, or a prism's vertex mean."""
         if self.kind == "prism":
-            c = np.mean(np.array(self.footprint), axis=0)
-            return float(c[0]), float(c[1])
+            n = len(self.footprint)
+            return (sum(p[0] for p in self.footprint) / n, sum(p[1] for p in self.footprint) / n)
         return self.center
 
     @property

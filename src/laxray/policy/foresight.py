@@ -1,0 +1,144 @@
+"""FORESIGHT: REVEAL's plan, vetted on whole scenes imagined from the observation.
+
+REVEAL predicts a push through what the camera saw: the pushed bodies' pixels move, nothing is
+assumed behind them. What that prediction cannot see is what loses most searches: a body run
+into the hidden target, or packed against a wall, after which no push gets the target out
+(docs/results.md, "What limits it"). FORESIGHT imagines what the camera cannot see and tries
+the push there:
+
+1. REVEAL ranks every push by ``V - risk P(lost)`` (its value over the horizon, less the
+   learned risk).
+2. ``samples`` whole scenes are drawn from the observation (:class:`~laxray.policy.hypotheses.
+   Imagination`: bodies completed behind their seen points by a drawn depth, the target at a
+   surviving pose).
+3. Each of the ``top`` best-ranked pushes is simulated in FOSS on every scene. A scene is
+   *lost* to the push when the push is stopped by the target or a wall and, afterwards, FOSS's
+   breadth-first planner (:func:`~laxray.sim.planner.plan`, ``depth`` pushes, ``budget``
+   simulated pushes) finds no way to reveal the target there, although it found one before.
+4. The push of highest ``V - risk P(lost) - weight L`` is taken, ``L`` the share of the scenes
+   it loses; the remaining pushes follow in REVEAL's order.
+
+The scenes are drawn from a generator seeded per decision (``seed`` and the step), so seeded
+decisions repeat exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..observation import Observation
+from ..perception.belief import Belief
+from ..render import visible_fraction
+from ..sim.physics import Blade, push
+from ..sim.planner import plan
+from .actions import Action, BladeSpec, BodyView
+from .base import Policy, register
+from .hypotheses import Imagination
+from .reveal import Reveal
+
+
+class Foresight(Reveal):
+    """REVEAL vetted on imagined scenes.
+
+    Parameters
+    ----------
+    samples : int
+        Scenes imagined per decision.
+    top : int
+        Best-ranked pushes vetted.
+    weight : float
+        Weight of the share of imagined scenes a push loses.
+    depth, budget : int
+        Pushes and simulated pushes of the planner that judges an imagined scene lost.
+    depth_factor : tuple of float
+        Range of a body's depth as a multiple of its seen width
+        (:class:`~laxray.policy.hypotheses.Imagination`).
+    seed : int
+        Seed of the scenes drawn (with the decision's step).
+    blade : BladeSpec, optional
+        The blade the pushes are simulated with.
+    **kwargs
+        :class:`~laxray.policy.reveal.Reveal`'s parameters.
+    """
+
+    def __init__(self, samples: int = 32, top: int = 6, weight: float = 2.0, depth: int = 2,
+                 budget: int = 400, depth_factor: tuple[float, float] = (0.7, 1.3),
+                 seed: int = 0, stops: tuple[str, ...] = ("target", "wall"),
+                 blade: BladeSpec | None = None, **kwargs) -> None:
+        super().__init__(**kwargs)
+        if samples < 1:
+            raise ValueError(f"samples must be at least 1, got {samples}")
+        if top < 1:
+            raise ValueError(f"top must be at least 1, got {top}")
+        if not weight >= 0.0:
+            raise ValueError(f"weight must be >= 0, got {weight}")
+        if depth < 1 or budget < 1:
+            raise ValueError(f"depth and budget must be at least 1, got {depth}, {budget}")
+        self.samples = int(samples)
+        self.top = int(top)
+        self.weight = float(weight)
+        self.depth = int(depth)
+        self.budget = int(budget)
+        self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
+        self.seed = int(seed)
+        self.stops = tuple(stops)
+        spec = blade or BladeSpec()
+        self._blade = Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
+        self.name = "foresight"
+
+    def reset(self, perception=None) -> None:
+        """Start a new episode."""
+        super().reset(perception)
+        self._step = 0
+        self.last_losses: list[float] = []
+
+    def _solvable(self, scene) -> bool:
+        return plan(scene, self.success, self.depth, self.budget, blade=self._blade) is not None
+
+    def losses(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
+               actions: list[Action]) -> np.ndarray:
+        """Share of the imagined scenes each push loses (see the module's description)."""
+        rng = np.random.default_rng([self.seed, self._step])
+        scenes = Imagination(obs, views, self.depth_factor).scenes(poses, self.samples, rng)
+        lost = np.zeros(len(actions))
+        if not scenes:
+            return lost
+        alive_before: dict[int, bool] = {}
+        for k, a in enumerate(actions):
+            for j, s in enumerate(scenes):
+                after, r = push(s, None, a.direction, a.distance, blade=self._blade,
+                                start=a.start)
+                if r.stopped_by not in self.stops:
+                    continue
+                if visible_fraction(after) >= self.success or self._solvable(after):
+                    continue
+                if j not in alive_before:
+                    alive_before[j] = self._solvable(s)
+                lost[k] += alive_before[j]
+        return lost / len(scenes)
+
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
+        """REVEAL's best push among its ``top``, less the share of imagined scenes it loses."""
+        table, poses = self.surviving(obs)
+        ranked = self.ranked(obs, table, poses, actions, views)
+        self._step += 1
+        if not ranked:
+            return None
+        value = np.array([r[0] for r in ranked])
+        order = list(range(len(ranked)))
+        if self.risk > 0 and len(ranked) >= 2:  # REVEAL's order (Reveal.order)
+            x = self.risk_features(obs, table, poses, views, ranked)
+            value[: len(x)] -= self.risk * self.risk_model.predict(x)
+            order = sorted(range(len(x)), key=lambda i: -value[i]) + order[len(x):]
+        head = order[: self.top]
+        lost = self.losses(obs, views, table.poses[poses], [ranked[i][3] for i in head])
+        self.last_losses = lost.tolist()
+        score = value[head] - self.weight * lost
+        best = head[int(np.argmax(score))]  # first of equals: REVEAL's order
+        return ranked[best][3]
+
+
+@register("foresight")
+def _foresight(**kwargs) -> Policy:
+    return Foresight(**kwargs)

@@ -1,0 +1,149 @@
+"""Whole scenes imagined from one observation: what a policy may plan on in FOSS.
+
+A camera shows the front of each body and none of its back, and none of the target. A
+hypothesis completes the view: every segmented body becomes a convex prism spanning its seen
+points and reaching back behind them by a drawn depth, and the target stands at a pose drawn
+from the poses still consistent with every view. Nothing here reads the true scene; the
+hypotheses are only as good as the observation and the depth prior.
+
+* **Bodies.** The footprint is the convex hull of the seen points' floor projections and the
+  same points moved back into the shelf by ``s``, so that the body is ``D`` deep from its
+  nearest seen point, ``D = f w`` for its seen width ``w`` and a factor ``f`` drawn uniformly
+  from ``depth_factor`` (the default ``(0.7, 1.3)`` holds a square cuboid or a cylinder, which
+  are as deep as they are wide, and bodies up to a third deeper or shallower than that). A
+  body's back never runs into a body behind it or the target: ``s`` is halved until it clears.
+  Its height is that of its highest seen point.
+* **Target.** A pose drawn uniformly from the surviving poses (a box of the target's size),
+  redrawn when it overlaps a seen body.
+* **Not imagined.** Bodies the camera does not see at all.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..geometry import box_vertices, convex_hull, gap
+from ..observation import Observation
+from ..scene import Body, Scene
+from .actions import BodyView
+
+#: Grid (metres) the seen points are snapped to before their hull is taken.
+SNAP = 0.002
+
+
+def seen_outline(view: BodyView) -> tuple[np.ndarray, float, float]:
+    """The floor projection of a body's seen points, reduced: ``(points, y_front, height)``.
+
+    ``points`` are the distinct seen points snapped to :data:`SNAP`, as ``(n, 2)``.
+    """
+    xy = np.unique(np.round(view.points[:, :2] / SNAP).astype(np.int64), axis=0) * SNAP
+    return xy.astype(np.float64), float(xy[:, 1].min()), float(view.points[:, 2].max())
+
+
+def simplified(hull: np.ndarray, max_vertices: int) -> np.ndarray:
+    """A convex polygon with at most ``max_vertices`` vertices: the vertex whose triangle with
+    its neighbours has the least area is dropped, until few enough are left."""
+    h = [tuple(p) for p in hull]
+    while len(h) > max(max_vertices, 3):
+        n = len(h)
+        areas = [abs((h[i][0] - h[i - 1][0]) * (h[(i + 1) % n][1] - h[i - 1][1])
+                     - (h[(i + 1) % n][0] - h[i - 1][0]) * (h[i][1] - h[i - 1][1]))
+                 for i in range(n)]
+        del h[int(np.argmin(areas))]
+    return np.array(h, dtype=np.float64)
+
+
+def _hull(xy: np.ndarray, s: float, max_vertices: int = 8) -> np.ndarray:
+    pts = xy if s <= 0 else np.concatenate([xy, xy + np.array([0.0, s])])
+    return simplified(convex_hull(np.ascontiguousarray(pts)), max_vertices)
+
+
+def _clear(hull: np.ndarray, others: list[np.ndarray], tol: float) -> bool:
+    return all(gap(hull, 0.0, o, 0.0) > -tol for o in others)
+
+
+class Imagination:
+    """Draws whole scenes consistent with one observation.
+
+    Parameters
+    ----------
+    obs : Observation
+        The current view (its camera, shelf and target size are the scenes').
+    views : list of BodyView
+        Its segmented bodies.
+    depth_factor : tuple of float
+        Range of a body's depth as a multiple of its seen width.
+    tol : float
+        Overlap (metres) tolerated between imagined footprints.
+    """
+
+    def __init__(self, obs: Observation, views: list[BodyView],
+                 depth_factor: tuple[float, float] = (0.7, 1.3), tol: float = 0.002) -> None:
+        lo, hi = depth_factor
+        if not 0.0 < lo <= hi:
+            raise ValueError(f"depth_factor must be a range 0 < low <= high, got {depth_factor}")
+        self.obs = obs
+        self.depth_factor = (float(lo), float(hi))
+        self.tol = float(tol)
+        self.outlines = [seen_outline(v) for v in views if len(v.points) >= 3]
+        self.labels = [v.label for v in views if len(v.points) >= 3]
+        self.widths = [max(v.width, 0.01) for v in views if len(v.points) >= 3]
+        self.fronts = [_hull(xy, 0.0) for xy, _, _ in self.outlines]
+        self.target_id = max(self.labels, default=0) + 1
+
+    def target_footprint(self, pose: np.ndarray) -> np.ndarray:
+        """The target's footprint at pose ``(x, y, yaw)``."""
+        sx, sy, _ = self.obs.target_size
+        return box_vertices((float(pose[0]), float(pose[1])), (sx, sy), float(pose[2]))
+
+    def scene(self, pose: np.ndarray, rng: np.random.Generator) -> Scene | None:
+        """One scene with the target at ``pose`` and body depths drawn from ``rng``; None when
+        the pose overlaps a seen body."""
+        target = self.target_footprint(pose)
+        if not _clear(target, self.fronts, self.tol):
+            return None
+        lo, hi = self.depth_factor
+        factors = rng.uniform(lo, hi, len(self.outlines))
+        # deepest first: a body's back is kept clear of the bodies behind it and the target
+        order = sorted(range(len(self.outlines)), key=lambda i: -self.outlines[i][1])
+        placed: list[np.ndarray] = [target]
+        hulls: dict[int, np.ndarray] = {}
+        for i in order:
+            xy, y_front, _ = self.outlines[i]
+            seen_depth = float(xy[:, 1].max()) - y_front
+            s = max(factors[i] * self.widths[i] - seen_depth, 0.0)
+            hull = _hull(xy, s)
+            while s > 0.002 and not _clear(hull, placed, self.tol):
+                s *= 0.5
+                hull = _hull(xy, s)
+            if s <= 0.002:
+                hull = self.fronts[i]
+            hulls[i] = hull
+            placed.append(hull)
+        bodies = []
+        for i, (xy, _, height) in enumerate(self.outlines):
+            hull = hulls[i]
+            if len(hull) < 3:  # a body seen as a line: give it a sliver of depth
+                hull = _hull(np.concatenate([xy, xy + np.array([0.0, 0.004])]), 0.0)
+            bodies.append(Body(self.labels[i], "prism", max(height, 0.01),
+                               footprint=tuple((float(x), float(y)) for x, y in hull)))
+        sx, sy, th = self.obs.target_size
+        bodies.append(Body(self.target_id, "box", float(th), center=(float(pose[0]),
+                                                                     float(pose[1])),
+                           size=(float(sx), float(sy)), yaw=float(pose[2])))
+        return Scene(self.obs.shelf, self.obs.camera, tuple(bodies), self.target_id)
+
+    def scenes(self, poses: np.ndarray, n: int, rng: np.random.Generator,
+               tries: int = 3) -> list[Scene]:
+        """Up to ``n`` scenes, targets drawn from ``poses`` (``(k, 3)``) with replacement
+        (each draw tried ``tries`` times)."""
+        out: list[Scene] = []
+        if len(poses) == 0:
+            return out
+        for _ in range(n):
+            for _ in range(tries):
+                s = self.scene(poses[rng.integers(len(poses))], rng)
+                if s is not None:
+                    out.append(s)
+                    break
+        return out

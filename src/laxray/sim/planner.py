@@ -1,0 +1,82 @@
+"""Breadth-first search over FOSS pushes from a scene known in full.
+
+The oracle plans with it from the true scene (:mod:`laxray.oracle`); a policy may plan with it
+from a scene it imagined from the observation (:mod:`laxray.policy.foresight`): FOSS is the
+planner's model as well as a world. Every occluder is pushed left or right, as far as it goes
+(until a wall, the target or a chain against a wall stops it) or by ``short`` metres, with the
+blade placed by the simulator; the first sequence that makes the target at least ``success``
+visible is a shortest one among these pushes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..render import visible_fraction
+from ..scene import Scene
+from .physics import Blade, push
+
+
+@dataclass(frozen=True)
+class OraclePush:
+    """One push of a plan."""
+
+    body: int
+    direction: str
+    distance: float
+
+
+def _key(scene: Scene) -> tuple:
+    return tuple((round(b.position[0], 3), round(b.position[1], 3)) for b in scene.bodies)
+
+
+def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 20000,
+         short: float = 0.1, blade: Blade | None = None) -> list[OraclePush] | None:
+    """The shortest push sequence found that reveals the target, or None.
+
+    Parameters
+    ----------
+    scene : Scene
+        The true scene.
+    success : float
+        Visible fraction to reach.
+    max_depth : int
+        Longest sequence searched.
+    budget : int
+        Pushes simulated at most.
+    short : float
+        The shorter of the two push distances tried.
+    blade : Blade, optional
+    """
+    blade = blade or Blade()
+    if visible_fraction(scene) >= success:
+        return []
+    frontier: list[tuple[Scene, list[OraclePush]]] = [(scene, [])]
+    seen = {_key(scene)}
+    spent = 0
+    for _ in range(max_depth):
+        nxt = []
+        for state, path in frontier:
+            for body in state.occluders:
+                for direction in ("left", "right"):
+                    for dist in (1.0, short):
+                        if spent >= budget:
+                            return None
+                        spent += 1
+                        new, r = push(state, body.id, direction, dist, blade=blade)
+                        if r.refused or not r.moved:
+                            continue
+                        k = _key(new)
+                        if k in seen:
+                            continue
+                        seen.add(k)
+                        step = path + [OraclePush(body.id, direction, dist)]
+                        if visible_fraction(new) >= success:
+                            return step
+                        nxt.append((new, step))
+        frontier = nxt
+        if not frontier:
+            return None
+    return None
+
+
