@@ -171,3 +171,26 @@ def test_default_is_reveal_everywhere(tmp_path, capsys):
     assert main(argv) == 0
     assert "| occluders | reveal |" in capsys.readouterr().out
     assert [r["policy"] for r in ResultStore(out).records()] == ["reveal"]
+
+
+def test_a_non_square_target_is_enumerated_at_the_squares_rotation_step():
+    from laxray.camera import Camera
+    from laxray.perception.occupancy import DEFAULT_GRID, GridSpec, pose_table, turn_matched
+    from laxray.scene import Shelf
+    from laxray.sim.generate import target_size_from_aspect
+
+    cube = (0.07, 0.07, 0.07)
+    assert turn_matched(None, cube) == DEFAULT_GRID  # the paper's scenes: the same poses
+    thin = target_size_from_aspect("1:2")
+    grid = turn_matched(DEFAULT_GRID, thin)
+    assert grid == GridSpec(DEFAULT_GRID.nx, DEFAULT_GRID.ny, 2 * DEFAULT_GRID.nrot)
+    cam = Camera.default()
+    empty = lambda t: float((np.diff(t.core_start) == 0).mean())  # noqa: E731
+    # on the paper's grid most poses of a 1:2 box have no core: nothing seen rules them out
+    assert empty(pose_table(cam, Shelf(), thin, DEFAULT_GRID)) > 0.5
+    assert empty(pose_table(cam, Shelf(), thin, grid)) < 0.05
+    obs = render(generate_scene(4, 3, target_aspect="1:2")).without_truth()
+    table, _ = Reveal().surviving(obs)
+    assert len(table) == grid.size
+    table, _ = Reveal(turn_step=False).surviving(obs)
+    assert len(table) == DEFAULT_GRID.size

@@ -282,6 +282,25 @@ def _slack(a: float, b: float, hx: float, hy: float, yaw: float, delta: float,
     return (max(ca, 0.0), max(cb, 0.0)), grown
 
 
+def turn_matched(grid: GridSpec | None, target_size: tuple[float, float, float]) -> GridSpec:
+    """``grid`` with the rotation step a square target gets, whatever the target's footprint.
+
+    A grid's ``nrot`` rotations span the footprint's period: a quarter turn for a square, a
+    half turn for any other rectangle, so 8 rotations are 11.25 degrees apart for the cube but
+    22.5 for a 2:1 box. A grid pose stands for every yaw within half a step of its own, and
+    its core box (the part inside all of them, which decides whether the pose can be ruled out
+    at all) shrinks with that half step: for a non-square box on the paper's grid it vanishes
+    along one axis at every yaw (a 1:2 box: 65 % of the poses have no core pixel, so no view
+    of the empty shelf where they stand ever rules them out). This doubles ``nrot`` for a
+    non-square footprint, which keeps the square's step; a square's grid is returned as it is.
+    """
+    grid = grid or DEFAULT_GRID
+    sx, sy = float(target_size[0]), float(target_size[1])
+    if abs(sx - sy) < 1e-9:
+        return grid
+    return GridSpec(grid.nx, grid.ny, 2 * grid.nrot)
+
+
 _TABLES: OrderedDict[tuple, PoseTable] = OrderedDict()
 
 

@@ -51,7 +51,7 @@ import numpy as np
 
 from ..observation import Observation
 from ..perception.belief import Belief, ExactPerception, Perception
-from ..perception.occupancy import ExactOccupancy, PoseTable
+from ..perception.occupancy import ExactOccupancy, PoseTable, pose_table, turn_matched
 from .actions import Action, BodyView, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
@@ -125,6 +125,12 @@ class Reveal(Policy):
         Weight of the learned chance that a push loses the search
         (:class:`~laxray.policy.risk.RiskModel`): of the ``risk_top`` pushes of highest value,
         the one of highest ``value - risk * P(lost)`` is taken. 0 ranks by value alone.
+    turn_step : bool
+        Enumerate the target's poses at the rotation step a square target gets
+        (:func:`~laxray.perception.occupancy.turn_matched`: twice the grid's rotations for a
+        non-square footprint, whose period is a half turn), so that every pose keeps a core
+        and can be ruled out by what is seen; a cube's grid is unchanged. False: the
+        perception's grid as it is.
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -138,7 +144,7 @@ class Reveal(Policy):
                  collisions: bool = False, sweep: bool = False, wall_margin: float = 0.02,
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
-                 chain_apart: str = "drop",
+                 chain_apart: str = "drop", turn_step: bool = True,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -169,6 +175,7 @@ class Reveal(Policy):
         if chain_apart not in ("drop", "leave"):
             raise ValueError(f"chain_apart must be 'drop' or 'leave', got {chain_apart!r}")
         self.chain_apart = chain_apart
+        self.turn_step = bool(turn_step)
         self.collisions = collisions
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
@@ -203,7 +210,11 @@ class Reveal(Policy):
     def surviving(self, obs: Observation) -> tuple[PoseTable, np.ndarray]:
         """The pose table and the indices of the poses consistent with every view so far."""
         occ = self._occupancy()
-        table = occ.table(obs)
+        if self.turn_step:  # a non-square target enumerated at the square's rotation step
+            table = pose_table(obs.camera, obs.shelf, obs.target_size,
+                               turn_matched(occ.grid, obs.target_size))
+        else:
+            table = occ.table(obs)
         keep = occ.consistency(obs, table).keep
         if not self.memory or self._alive is None or len(self._alive) != len(keep):
             alive = keep
