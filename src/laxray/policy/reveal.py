@@ -6,7 +6,8 @@ probability that the target will be at least ``success`` visible.
 
 * **Belief.** The exact pose set: the enumerated target poses consistent with every view so far
   (the target never moves, so a pose once ruled out stays out). Each surviving pose is
-  equally likely.
+  equally likely. A non-square target is enumerated at the square's rotation step
+  (``turn_step``), so that every pose can be ruled out by what is seen (docs/robustness.md).
 * **Reveal probability of a push.** The depth image after the push is predicted as DER-n does
   (the bodies' pixels moved, nothing assumed behind them). For every surviving pose, the share
   of its pixels that would be seen in that image (target surface no deeper than the predicted
