@@ -9,7 +9,8 @@ searches in which the world moved the target by 1 cm or more. Run from the repos
         --variant '{}' --variant '{"insertions": [0.75, 0.5, 0.2]}'
 
 Each ``--variant`` is a JSON object of :class:`laxray.policy.reveal.Reveal` keyword arguments
-(``{}``: the defaults).
+(``{}``: the defaults); a ``"policy"`` key names another policy built the same way (e.g.
+``{"policy": "foresight", "samples": 16}``).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import numpy as np
 from speed_search import machine
 
 from laxray.bench.runner import scene_seed
-from laxray.policy.reveal import Reveal
+from laxray.policy import make_policy
 from laxray.search import search
 from laxray.sim.generate import generate_scene
 from laxray.sim.world import make_world
@@ -32,8 +33,10 @@ from laxray.sim.world import make_world
 
 def run(variant: dict, world: str, friction: float, seeds: list[int], counts: list[int],
         scenes: int) -> dict:
-    """Search every design scene with ``Reveal(**variant)``; the figures of one row."""
+    """Search every design scene with ``Reveal(**variant)`` (or the policy the variant names);
+    the figures of one row."""
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in variant.items()}
+    name = kwargs.pop("policy", "reveal")
     found, big, pushes, moved = [], [], [], []
     t0 = time.perf_counter()
     for seed in seeds:
@@ -41,7 +44,8 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
             for i in range(scenes):
                 s = scene_seed(seed, n, i)
                 w = make_world(world, **({"friction": friction} if world == "mujoco" else {}))
-                ep = search(generate_scene(n, s), Reveal(**kwargs), world=w, world_seed=s)
+                ep = search(generate_scene(n, s), make_policy(name, **kwargs), world=w,
+                            world_seed=s)
                 w.close()
                 found.append(ep.success)
                 if n == max(counts):

@@ -55,15 +55,21 @@ class Foresight(Reveal):
         (:class:`~laxray.policy.hypotheses.Imagination`).
     seed : int
         Seed of the scenes drawn (with the decision's step).
+    stops : tuple of str
+        What must stop a push in an imagined scene for it to be judged (FOSS's ``stopped_by``).
+    max_checks : int
+        Planner runs per decision after which no further scene is judged (what bounds its
+        time): every push is judged on the same scenes.
     blade : BladeSpec, optional
         The blade the pushes are simulated with.
     **kwargs
         :class:`~laxray.policy.reveal.Reveal`'s parameters.
     """
 
-    def __init__(self, samples: int = 32, top: int = 6, weight: float = 2.0, depth: int = 2,
+    def __init__(self, samples: int = 16, top: int = 6, weight: float = 2.0, depth: int = 2,
                  budget: int = 400, depth_factor: tuple[float, float] = (0.7, 1.3),
                  seed: int = 0, stops: tuple[str, ...] = ("target", "wall"),
+                 max_checks: int = 24,
                  blade: BladeSpec | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
         if samples < 1:
@@ -82,6 +88,7 @@ class Foresight(Reveal):
         self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
         self.seed = int(seed)
         self.stops = tuple(stops)
+        self.max_checks = int(max_checks)
         spec = blade or BladeSpec()
         self._blade = Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
         self.name = "foresight"
@@ -104,18 +111,24 @@ class Foresight(Reveal):
         if not scenes:
             return lost
         alive_before: dict[int, bool] = {}
-        for k, a in enumerate(actions):
-            for j, s in enumerate(scenes):
+        checks, judged = 0, 0
+        for j, s in enumerate(scenes):  # every push on the same scenes, until the checks run out
+            if checks >= self.max_checks:
+                break
+            judged += 1
+            for k, a in enumerate(actions):
                 after, r = push(s, None, a.direction, a.distance, blade=self._blade,
                                 start=a.start)
-                if r.stopped_by not in self.stops:
+                if r.stopped_by not in self.stops or visible_fraction(after) >= self.success:
                     continue
-                if visible_fraction(after) >= self.success or self._solvable(after):
+                checks += 1
+                if self._solvable(after):
                     continue
                 if j not in alive_before:
+                    checks += 1
                     alive_before[j] = self._solvable(s)
                 lost[k] += alive_before[j]
-        return lost / len(scenes)
+        return lost / judged
 
     def choose(self, obs: Observation, belief: Belief, actions: list[Action],
                views: list[BodyView]) -> Action | None:
