@@ -57,6 +57,9 @@ class Foresight(Reveal):
         Seed of the scenes drawn (with the decision's step).
     stops : tuple of str
         What must stop a push in an imagined scene for it to be judged (FOSS's ``stopped_by``).
+    hit_weight : float
+        Weight of the share of imagined scenes in which the target stops the push (lost or
+        not): a body run into the target stands against it, and a physical target is pushed.
     max_checks : int
         Planner runs per decision after which no further scene is judged (what bounds its
         time): every push is judged on the same scenes.
@@ -69,7 +72,7 @@ class Foresight(Reveal):
     def __init__(self, samples: int = 16, top: int = 6, weight: float = 2.0, depth: int = 2,
                  budget: int = 400, depth_factor: tuple[float, float] = (0.7, 1.3),
                  seed: int = 0, stops: tuple[str, ...] = ("target", "wall"),
-                 max_checks: int = 24,
+                 max_checks: int = 24, hit_weight: float = 0.0,
                  blade: BladeSpec | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
         if samples < 1:
@@ -89,6 +92,7 @@ class Foresight(Reveal):
         self.seed = int(seed)
         self.stops = tuple(stops)
         self.max_checks = int(max_checks)
+        self.hit_weight = float(hit_weight)
         spec = blade or BladeSpec()
         self._blade = Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
         self.name = "foresight"
@@ -103,13 +107,15 @@ class Foresight(Reveal):
         return plan(scene, self.success, self.depth, self.budget, blade=self._blade) is not None
 
     def losses(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
-               actions: list[Action]) -> np.ndarray:
-        """Share of the imagined scenes each push loses (see the module's description)."""
+               actions: list[Action]) -> tuple[np.ndarray, np.ndarray]:
+        """Share of the imagined scenes each push loses (see the module's description), and
+        share in which the target stops it without being revealed."""
         rng = np.random.default_rng([self.seed, self._step])
         scenes = Imagination(obs, views, self.depth_factor).scenes(poses, self.samples, rng)
         lost = np.zeros(len(actions))
+        hit = np.zeros(len(actions))
         if not scenes:
-            return lost
+            return lost, hit
         alive_before: dict[int, bool] = {}
         checks, judged = 0, 0
         for j, s in enumerate(scenes):  # every push on the same scenes, until the checks run out
@@ -121,6 +127,7 @@ class Foresight(Reveal):
                                 start=a.start)
                 if r.stopped_by not in self.stops or visible_fraction(after) >= self.success:
                     continue
+                hit[k] += r.stopped_by == "target"
                 checks += 1
                 if self._solvable(after):
                     continue
@@ -128,7 +135,7 @@ class Foresight(Reveal):
                     checks += 1
                     alive_before[j] = self._solvable(s)
                 lost[k] += alive_before[j]
-        return lost / judged
+        return lost / judged, hit / judged
 
     def choose(self, obs: Observation, belief: Belief, actions: list[Action],
                views: list[BodyView]) -> Action | None:
@@ -145,9 +152,9 @@ class Foresight(Reveal):
             value[: len(x)] -= self.risk * self.risk_model.predict(x)
             order = sorted(range(len(x)), key=lambda i: -value[i]) + order[len(x):]
         head = order[: self.top]
-        lost = self.losses(obs, views, table.poses[poses], [ranked[i][3] for i in head])
+        lost, hit = self.losses(obs, views, table.poses[poses], [ranked[i][3] for i in head])
         self.last_losses = lost.tolist()
-        score = value[head] - self.weight * lost
+        score = value[head] - self.weight * lost - self.hit_weight * hit
         best = head[int(np.argmax(score))]  # first of equals: REVEAL's order
         return ranked[best][3]
 
