@@ -44,6 +44,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", type=int, default=50, help="scenes per count (default 50)")
     ap.add_argument("--seed", type=int, default=90000, help="first scene seed")
+    ap.add_argument("--depth-only", action="store_true",
+                    help="segment the PrimeSense frames from depth alone (as before colour)")
     args = ap.parse_args(argv)
     print(f"machine: {machine()}")
     print(f"command: python {shlex.join(sys.argv)}")
@@ -56,6 +58,8 @@ def main(argv: list[str] | None = None) -> int:
     read_only: list[float] = []
     false_pos = hidden = 0
     times: list[float] = []
+    times_rgb: list[float] = []
+    with_rgb: list[float] = []
     seed = args.seed
     for c in counts:
         for _ in range(args.scenes):
@@ -66,6 +70,10 @@ def main(argv: list[str] | None = None) -> int:
             lab = segment_depth(obs.depth, obs.camera, obs.shelf)
             times.append(time.perf_counter() - t0)
             scores[(c, CONDITIONS[0])].append(segmentation_iou(lab, obs.segmentation)[0])
+            t0 = time.perf_counter()
+            lab = segment_depth(obs.depth, obs.camera, obs.shelf, rgb=obs.rgb)
+            times_rgb.append(time.perf_counter() - t0)
+            with_rgb.append(segmentation_iou(lab, obs.segmentation)[0])
 
             jit = render(scene, scene.camera.jittered(rng))
             lab = segment_depth(jit.depth, jit.camera, jit.shelf)
@@ -82,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
             scores[(c, CONDITIONS[3])].append(segmentation_iou(lab, obs.segmentation)[0])
 
             depth_n, rgb_n = PRIMESENSE.apply(jit.depth, jit.rgb, sensor_rng, jit.camera)
-            lab = segment_depth(depth_n, jit.camera, jit.shelf, noise=PRIMESENSE.effective_sigma)
+            lab = segment_depth(depth_n, jit.camera, jit.shelf, noise=PRIMESENSE.effective_sigma,
+                                rgb=None if args.depth_only else rgb_n)
             scores[(c, CONDITIONS[4])].append(segmentation_iou(lab, jit.segmentation)[0])
             # the same, judged only where the sensor gave a reading (holes are nobody's)
             truth_read = np.where(np.isfinite(depth_n), jit.segmentation, 0)
@@ -117,7 +126,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{'PASS' if ok else 'FAIL'}")
     print(f"PrimeSense model, IoU over the pixels with a reading only: "
           f"{np.nanmean(read_only):.3f} (worst {np.nanmin(read_only):.2f})")
-    print(f"segment_depth time, 256 x 256, median: {1000 * np.median(times[1:]):.2f} ms")
+    print(f"default camera, depth and colour (rgb=): {np.nanmean(with_rgb):.3f} "
+          f"(worst {np.nanmin(with_rgb):.2f})")
+    print(f"segment_depth time, 256 x 256, median: {1000 * np.median(times[1:]):.2f} ms; "
+          f"with rgb= {1000 * np.median(times_rgb[1:]):.2f} ms")
     print(f"target detection IoU (target >= 20 px visible, {len(det)} scenes): mean "
           f"{np.mean(det):.3f}, worst {np.min(det):.3f}; false detections on {false_pos} of "
           f"{hidden} scenes with the target hidden")

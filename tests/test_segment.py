@@ -20,6 +20,7 @@ from laxray.perception.segment import (
     segmentation_iou,
 )
 from laxray.render import render
+from laxray.scene import Body
 from laxray.sim import generate_scene
 
 #: Scenes of the paper's distribution used for the quality checks (not tuned on: any seeds do).
@@ -205,3 +206,51 @@ def test_detect_target_bad_input(kwargs: dict, message: str) -> None:
         detect_target(np.zeros((4, 4, 3), dtype=np.uint8), **kwargs)
     with pytest.raises(ValueError, match="rgb"):
         detect_target(np.zeros((4, 4), dtype=np.uint8))
+
+
+def test_colour_splits_touching_coplanar_bodies() -> None:
+    # two boxes side by side, front faces in one plane: depth alone sees one surface
+    a = box(1, -0.05, 0.2, sx=0.1)
+    b = Body(2, "box", 0.1, center=(0.05, 0.2), size=(0.1, 0.05), yaw=0.0,
+             color=(70, 110, 200))
+    obs = render(make_scene([a, b, cyl(3, 0.2, 0.45)], 3))
+    depth_only = _segment(obs)
+    both = _segment(obs, rgb=obs.rgb)
+    assert segmentation_iou(depth_only, obs.segmentation)[0] < 0.7  # one region over two
+    assert segmentation_iou(both, obs.segmentation)[0] > 0.85
+    assert segmentation_iou(both, obs.segmentation)[0] > segmentation_iou(
+        depth_only, obs.segmentation)[0] + 0.1
+
+
+def test_colour_keeps_each_body_one_region_on_primesense_frames(scenes) -> None:
+    from laxray.robot.sensor import PRIMESENSE
+
+    rng = np.random.default_rng(11)
+    plain, coloured = [], []
+    for s in scenes[:16]:
+        obs = render(s)
+        depth, rgb = PRIMESENSE.apply(obs.depth, obs.rgb, rng, obs.camera)
+        real = np.isfinite(depth)
+        truth = np.where(real, obs.segmentation, 0)
+        for out, kw in ((plain, {}), (coloured, {"rgb": rgb})):
+            lab = segment_depth(depth, obs.camera, obs.shelf,
+                                noise=PRIMESENSE.effective_sigma, **kw)
+            out.append(segmentation_iou(np.where(real, lab, 0), truth)[0])
+    assert np.nanmean(coloured) >= 0.95
+    assert np.nanmean(coloured) >= np.nanmean(plain)
+
+
+def test_colour_does_not_change_the_noiseless_segmentation_much(scenes) -> None:
+    for s in scenes[:12]:
+        obs = render(s)
+        lab = _segment(obs, rgb=obs.rgb)
+        assert segmentation_iou(lab, obs.segmentation)[0] >= segmentation_iou(
+            _segment(obs), obs.segmentation)[0] - 0.02
+
+
+def test_bad_colour_image_is_refused() -> None:
+    obs = render(generate_scene(2, seed=1))
+    with pytest.raises(ValueError, match="rgb"):
+        _segment(obs, rgb=obs.rgb[:-1])
+    with pytest.raises(ValueError, match="rgb"):
+        _segment(obs, rgb=obs.rgb.astype(float))

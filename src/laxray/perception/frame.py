@@ -148,7 +148,7 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
     if c.shape != (camera.height, camera.width, 3) or c.dtype != np.uint8:
         raise ValueError(f"colour image is {c.dtype} {c.shape}, expected uint8 "
                          f"{(camera.height, camera.width, 3)} for the camera")
-    seg = drop_specks(segment_depth(d, camera, shelf, noise=noise), d)  # checks the depth
+    seg = drop_specks(segment_depth(d, camera, shelf, noise=noise, rgb=c), d)  # checks the depth
     mask = (colour or TargetColour()).detect(c)
     return Observation(depth=d.astype(np.float32), rgb=c, segmentation=target_labels(seg, mask),
                        target_mask=mask, camera=camera, shelf=shelf,

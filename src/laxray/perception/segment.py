@@ -193,9 +193,59 @@ def _cut(wpp, wp, wq, wqn, okpp, okp, okq, okqn, concavity_tol, jump_rel, jump_m
 
 
 @nb.njit(cache=True)
-def _flag_links(w, fg, ok, concavity_tol, jump_rel, jump_max, noise):
+def _window(rgb, fg, v0, v1, u0, u1):
+    """Sum of the colour of the foreground pixels in rows v0..v1-1, columns u0..u1-1, and
+    their count (the window clipped to the image)."""
+    height, width = fg.shape
+    r = 0.0
+    g = 0.0
+    b = 0.0
+    n = 0
+    for y in range(max(v0, 0), min(v1, height)):
+        for x in range(max(u0, 0), min(u1, width)):
+            if fg[y, x]:
+                r += rgb[y, x, 0]
+                g += rgb[y, x, 1]
+                b += rgb[y, x, 2]
+                n += 1
+    return r, g, b, n
+
+
+@nb.njit(cache=True)
+def _colour_cut(rgb, fg, v, u, dv, du, colour_tol, rgb_noise):
+    """Whether the colours on the two sides of the link (v, u) -> (v + dv, u + du) differ.
+
+    Compares the chromaticity (each channel over their sum, which Lambertian shading leaves
+    as it is) of the mean colour of a 3 x 2 window on each side (the link's two pixels and
+    the one beyond each, over three rows or columns). The tolerance is widened by 3.5 sigma of
+    the difference that colour noise of ``rgb_noise`` levels per channel gives at the windows'
+    brightness; windows darker than 10 levels a channel say nothing.
+    """
+    if dv == 0:  # horizontal link: p side columns u-1, u; q side u+1, u+2
+        ra, ga, ba, na = _window(rgb, fg, v - 1, v + 2, u - 1, u + 1)
+        rb, gb, bb, nb_ = _window(rgb, fg, v - 1, v + 2, u + 1, u + 3)
+    else:
+        ra, ga, ba, na = _window(rgb, fg, v - 1, v + 1, u - 1, u + 2)
+        rb, gb, bb, nb_ = _window(rgb, fg, v + 1, v + 3, u - 1, u + 2)
+    if na < 2 or nb_ < 2:
+        return False
+    sa = (ra + ga + ba) / na
+    sb = (rb + gb + bb) / nb_
+    if sa < 30.0 or sb < 30.0:
+        return False
+    d = max(abs(ra / (sa * na) - rb / (sb * nb_)), abs(ga / (sa * na) - gb / (sb * nb_)),
+            abs(ba / (sa * na) - bb / (sb * nb_)))
+    sig = rgb_noise * math.sqrt(1.0 / (na * sa * sa) + 1.0 / (nb_ * sb * sb))
+    return d > colour_tol + 3.5 * sig
+
+
+@nb.njit(cache=True)
+def _flag_links(w, fg, ok, concavity_tol, jump_rel, jump_max, noise, rgb, colour_tol,
+                rgb_noise):
     """Links that may be a boundary: ``hcut[v, u]`` between (v, u) and (v, u + 1), ``vcut[v, u]``
-    between (v, u) and (v + 1, u); ``marked``: pixels at either end of one (a band 2-3 wide)."""
+    between (v, u) and (v + 1, u); ``marked``: pixels at either end of one (a band 2-3 wide).
+    With a colour image (``rgb.shape[0] > 0``) a link across a change of colour is one too."""
+    use_rgb = rgb.shape[0] > 0
     height, width = w.shape
     hcut = np.zeros((height, width), dtype=np.bool_)
     vcut = np.zeros((height, width), dtype=np.bool_)
@@ -209,7 +259,8 @@ def _flag_links(w, fg, ok, concavity_tol, jump_rel, jump_max, noise):
             wpp = w[v, u - 1] if okpp else 0.0
             wqn = w[v, u + 2] if okqn else 0.0
             if _cut(wpp, w[v, u], w[v, u + 1], wqn, okpp, ok[v, u], ok[v, u + 1], okqn,
-                    concavity_tol, jump_rel, jump_max, noise):
+                    concavity_tol, jump_rel, jump_max, noise) or (
+                    use_rgb and _colour_cut(rgb, fg, v, u, 0, 1, colour_tol, rgb_noise)):
                 hcut[v, u] = True
                 marked[v, u] = True
                 marked[v, u + 1] = True
@@ -222,7 +273,8 @@ def _flag_links(w, fg, ok, concavity_tol, jump_rel, jump_max, noise):
             wpp = w[v - 1, u] if okpp else 0.0
             wqn = w[v + 2, u] if okqn else 0.0
             if _cut(wpp, w[v, u], w[v + 1, u], wqn, okpp, ok[v, u], ok[v + 1, u], okqn,
-                    concavity_tol, jump_rel, jump_max, noise):
+                    concavity_tol, jump_rel, jump_max, noise) or (
+                    use_rgb and _colour_cut(rgb, fg, v, u, 1, 0, colour_tol, rgb_noise)):
                 vcut[v, u] = True
                 marked[v, u] = True
                 marked[v + 1, u] = True
@@ -327,7 +379,7 @@ def _number(keep, hcut, vcut, lab, first, min_count):
 
 @nb.njit(cache=True)
 def _segment(depth, fg, real, concavity_tol, jump_rel, jump_max, noise, seed_size, grow_max,
-             min_size, merge_max):
+             min_size, merge_max, rgb, colour_tol, rgb_noise):
     height, width = depth.shape
     n = height * width
     w = np.zeros((height, width))
@@ -337,7 +389,8 @@ def _segment(depth, fg, real, concavity_tol, jump_rel, jump_max, noise, seed_siz
             if fg[v, u]:
                 w[v, u] = 1.0 / depth[v, u]
                 ok[v, u] = real[v, u]
-    hcut, vcut, marked = _flag_links(w, fg, ok, concavity_tol, jump_rel, jump_max, noise)
+    hcut, vcut, marked = _flag_links(w, fg, ok, concavity_tol, jump_rel, jump_max, noise, rgb,
+                                     colour_tol, rgb_noise)
     # seeds: foreground away from every possible boundary, grown over the boundary bands
     lab = np.zeros((height, width), dtype=np.int32)
     nxt = _number(fg & ~marked, hcut, vcut, lab, 0, seed_size)
@@ -400,6 +453,94 @@ def _segment(depth, fg, real, concavity_tol, jump_rel, jump_max, noise, seed_siz
     return out
 
 
+def _border_misfits(lab: np.ndarray, w: np.ndarray):
+    """Every link between two labelled regions as (label a, label b, misfit, inverse depth).
+
+    The misfit is :func:`_step_cost`'s, taken from the side where it is smaller: the relative
+    second difference of inverse depth through the link and the pixel behind one end, where
+    that pixel has the same label as its end; else the relative step across the link.
+    """
+    out = []
+    for axis in (1, 0):
+        n = lab.shape[axis]
+
+        def cut(a: int, b: int, axis: int = axis, n: int = n) -> tuple:
+            """Pixels ``a`` .. ``n + b - 1`` along ``axis``."""
+            return (slice(a, n + b), slice(None)) if axis == 0 else (slice(None), slice(a, n + b))
+
+        # p, q, the pixel before p and the one after q, over links that have all four
+        lp, lq = lab[cut(1, -2)], lab[cut(2, -1)]
+        lpp, lqn = lab[cut(0, -3)], lab[cut(3, 0)]
+        wp, wq = w[cut(1, -2)], w[cut(2, -1)]
+        wpp, wqn = w[cut(0, -3)], w[cut(3, 0)]
+        keep = (lp > 0) & (lq > 0) & (lp != lq)
+        step = np.abs(wq - wp) / np.maximum(wp, wq)
+        fwd = np.where(lpp == lp, np.abs(wq - 2.0 * wp + wpp) / wq, np.inf)
+        bwd = np.where(lqn == lq, np.abs(wp - 2.0 * wq + wqn) / wp, np.inf)
+        mis = np.minimum(np.minimum(fwd, bwd), step)
+        out.append((lp[keep], lq[keep], mis[keep], np.maximum(wp, wq)[keep]))
+    return tuple(np.concatenate(parts) for parts in zip(*out, strict=True))
+
+
+def _merge_same_colour(lab: np.ndarray, depth: np.ndarray, rgb: np.ndarray, colour_tol: float,
+                       grow_max: float, noise: float) -> np.ndarray:
+    """Join neighbouring regions of one colour whose surfaces continue across their border.
+
+    Two regions are joined when their median chromaticities differ by less than ``colour_tol``
+    (largest channel difference) and the median misfit of their common border's
+    links (:func:`_border_misfits`) is one the growth would accept (``grow_max`` plus 7.3
+    sigma of the noise at the border's depth, as :func:`_grow`): noise can draw a closed valley
+    through one body, but not change its colour. Labels are renumbered 1..k in raster order.
+    """
+    n = int(lab.max(initial=0)) + 1
+    if n <= 2:
+        return lab
+    a, b, mis, wm = _border_misfits(lab, 1.0 / depth)
+    if len(a) == 0:
+        return lab
+    lo = np.minimum(a, b).astype(np.int64)
+    hi = np.maximum(a, b).astype(np.int64)
+    # each region's colour: the median chromaticity of its pixels (a filled hole or a boundary
+    # pixel of another colour does not move it)
+    flat = lab.ravel()
+    pix = rgb.reshape(-1, 3)
+    pix = pix / np.maximum(pix.sum(1, keepdims=True), 1e-9)
+    order = np.argsort(flat, kind="stable")
+    labels, starts = np.unique(flat[order], return_index=True)
+    chroma = np.zeros((n, 3))
+    for lab_k, part in zip(labels, np.split(order, starts[1:]), strict=True):
+        chroma[lab_k] = np.median(pix[part], axis=0)
+    parent = np.arange(n)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    pair = lo * n + hi
+    order = np.argsort(pair, kind="stable")
+    keys, starts = np.unique(pair[order], return_index=True)
+    ends = np.append(starts[1:], len(order))
+    for key, s0, s1 in zip(keys, starts, ends, strict=True):
+        i, j = divmod(int(key), n)
+        if np.abs(chroma[i] - chroma[j]).max() >= colour_tol:
+            continue
+        links = order[s0:s1]
+        if np.median(mis[links]) >= grow_max + 7.3 * noise / np.median(wm[links]):
+            continue
+        ri, rj = find(i), find(j)
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    roots = np.array([find(i) for i in range(n)])
+    merged = roots[lab]
+    _, first = np.unique(merged.ravel(), return_index=True)
+    lut = np.zeros(n, dtype=np.int32)
+    ranked = [r for r in merged.ravel()[np.sort(first)] if r != 0]
+    lut[np.array(ranked, dtype=np.int64)] = np.arange(1, len(ranked) + 1, dtype=np.int32)
+    return lut[merged]
+
+
 def _check_depth(depth: np.ndarray, camera: Camera) -> np.ndarray:
     if not isinstance(camera, Camera):
         raise TypeError(f"camera must be a laxray Camera, got {type(camera).__name__}")
@@ -428,7 +569,9 @@ def segment_depth(depth: np.ndarray, camera: Camera, shelf: Shelf, *,
                   concavity_tol: float = 0.002, jump_rel: float = 0.015,
                   jump_max: float = 0.08, seed_size: int = 4, grow_max: float = 0.02,
                   min_size: int = 15, merge_max: float = 0.10,
-                  fill_holes: bool = True) -> np.ndarray:
+                  fill_holes: bool = True, rgb: np.ndarray | None = None,
+                  colour_tol: float = 0.03, rgb_noise: float = 2.0,
+                  merge_colour: bool = True) -> np.ndarray:
     """Segment a depth image of a shelf into one region per object.
 
     Parameters
@@ -497,7 +640,7 @@ def segment_depth(depth: np.ndarray, camera: Camera, shelf: Shelf, *,
         raise TypeError(f"shelf must be a laxray Shelf, got {type(shelf).__name__}")
     _check_positive(noise=noise, background_tol=background_tol, concavity_tol=concavity_tol,
                     jump_rel=jump_rel, jump_max=jump_max, grow_max=grow_max,
-                    merge_max=merge_max)
+                    merge_max=merge_max, colour_tol=colour_tol, rgb_noise=rgb_noise)
     for name, v in (("seed_size", seed_size), ("min_size", min_size)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
@@ -507,6 +650,18 @@ def segment_depth(depth: np.ndarray, camera: Camera, shelf: Shelf, *,
                             float(background_tol), float(noise))
     if fill_holes and not valid.all():
         d, fg = _fill_holes(d, fg, valid)
-    return _segment(d, fg, valid, float(concavity_tol), float(jump_rel), float(jump_max),
-                    float(noise), int(seed_size), float(grow_max), int(min_size),
-                    float(merge_max))
+    if rgb is None:
+        colour = np.zeros((0, 0, 3))
+    else:
+        colour = np.asarray(rgb)
+        if colour.shape != (camera.height, camera.width, 3) or colour.dtype.kind not in "iu":
+            raise ValueError(f"rgb is {colour.dtype} {colour.shape}, expected an integer "
+                             f"{(camera.height, camera.width, 3)} image for the camera")
+        colour = np.ascontiguousarray(colour, dtype=np.float64)
+    lab = _segment(d, fg, valid, float(concavity_tol), float(jump_rel), float(jump_max),
+                   float(noise), int(seed_size), float(grow_max), int(min_size),
+                   float(merge_max), colour, float(colour_tol), float(rgb_noise))
+    if rgb is not None and merge_colour:
+        lab = _merge_same_colour(lab, d, colour, float(colour_tol), float(grow_max),
+                                 float(noise))
+    return lab
