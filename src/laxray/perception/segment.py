@@ -32,7 +32,10 @@ Depth segmentation
    neighbour across their smallest depth jump (in increasing order of jump, as Felzenszwalb and
    Huttenlocher's post-processing) if that jump is below ``merge_max``; those left too small
    are dropped to 0.
-4. **Holes.** Pixels without a reading (NaN, inf, <= 0) take the depth and the fore/background
+4. **Colour** (optional, ``rgb=``). A link whose two sides differ in chromaticity is a possible
+   boundary as well; afterwards neighbouring regions of one colour whose border the growth
+   would accept are joined (:func:`_merge_same_colour`).
+5. **Holes.** Pixels without a reading (NaN, inf, <= 0) take the depth and the fore/background
    state of their nearest reading before linking (``fill_holes``); links that touch such a pixel
    use only the depth-jump test. Hole pixels thus get their surroundings' label.
 
@@ -613,6 +616,17 @@ def segment_depth(depth: np.ndarray, camera: Camera, shelf: Shelf, *,
         Give pixels without a reading the depth and fore/background state of their nearest
         reading, so that they take their surroundings' label. Without it they are labelled 0
         and break the links around them.
+    rgb : numpy.ndarray, optional
+        ``(height, width, 3)`` integer colour image registered to the depth. A link across a
+        change of chromaticity is then a possible boundary too, and neighbouring regions of
+        one colour whose border continues are joined (see ``docs/segmentation.md``).
+    colour_tol : float, default 0.03
+        Chromaticity difference (largest channel of colour over the sum of channels) that
+        counts as a change of colour; widened by 3.5 sigma of the colour noise.
+    rgb_noise : float, default 2.0
+        Standard deviation of the colour noise per channel, levels of 0-255.
+    merge_colour : bool, default True
+        With ``rgb``, join neighbouring regions of one colour whose surfaces continue.
 
     Returns
     -------
