@@ -11,8 +11,11 @@ default camera; a jittered camera (the paper's random camera positions); a jitte
 with depth noise of 1 mm at 1 m growing as depth squared (``noise=0.001``); 2 % of the
 readings dropped (NaN); and the jittered camera seen through laxray's PrimeSense-like sensor
 model (:data:`laxray.robot.sensor.PRIMESENSE`: quadratic noise, quantisation, shadows, dropouts;
-segmented with ``noise=PRIMESENSE.effective_sigma``; drawn from its own random stream, so the
-other columns do not depend on it), where pixels without a reading count against the IoU.
+segmented with ``noise=PRIMESENSE.effective_sigma`` and the noisy colour image, after filling
+missing readings from their colour-matched neighbours as ``robot_view`` does
+(:func:`laxray.perception.fill.fill_missing`; ``--no-fill`` to skip); drawn from its own random
+stream, so the other columns do not depend on it), where pixels left without a reading count
+against the IoU.
 The score is the mean IoU over visible bodies (at least 20 pixels) of the best-matching
 region (:func:`laxray.perception.segment.segmentation_iou`), averaged over scenes. Target
 detection is the IoU of :func:`~laxray.perception.segment.detect_target` with the true
@@ -32,6 +35,7 @@ import numpy as np
 from speed_search import machine
 
 from laxray import generate_scene, render
+from laxray.perception.fill import fill_missing
 from laxray.perception.segment import detect_target, segment_depth, segmentation_iou
 from laxray.robot.sensor import PRIMESENSE
 
@@ -46,6 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=90000, help="first scene seed")
     ap.add_argument("--depth-only", action="store_true",
                     help="segment the PrimeSense frames from depth alone (as before colour)")
+    ap.add_argument("--no-fill", action="store_true",
+                    help="leave the PrimeSense frames' missing readings unfilled (as before)")
     args = ap.parse_args(argv)
     print(f"machine: {machine()}")
     print(f"command: python {shlex.join(sys.argv)}")
@@ -60,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     times: list[float] = []
     times_rgb: list[float] = []
     with_rgb: list[float] = []
+    n_missing = n_filled = n_close = n_far_body = 0
     seed = args.seed
     for c in counts:
         for _ in range(args.scenes):
@@ -90,7 +97,15 @@ def main(argv: list[str] | None = None) -> int:
             scores[(c, CONDITIONS[3])].append(segmentation_iou(lab, obs.segmentation)[0])
 
             depth_n, rgb_n = PRIMESENSE.apply(jit.depth, jit.rgb, sensor_rng, jit.camera)
-            lab = segment_depth(depth_n, jit.camera, jit.shelf, noise=PRIMESENSE.effective_sigma,
+            depth_s = depth_n
+            if not args.no_fill:
+                depth_s, done = fill_missing(depth_n, rgb_n)
+                n_missing += int((~np.isfinite(depth_n)).sum())
+                n_filled += int(done.sum())
+                rel = (depth_s[done] - jit.depth[done]) / jit.depth[done]
+                n_close += int((np.abs(rel) <= 0.02).sum())
+                n_far_body += int(((rel > 0.02) & (jit.segmentation[done] > 0)).sum())
+            lab = segment_depth(depth_s, jit.camera, jit.shelf, noise=PRIMESENSE.effective_sigma,
                                 rgb=None if args.depth_only else rgb_n)
             scores[(c, CONDITIONS[4])].append(segmentation_iou(lab, jit.segmentation)[0])
             # the same, judged only where the sensor gave a reading (holes are nobody's)
@@ -126,6 +141,11 @@ def main(argv: list[str] | None = None) -> int:
           f"{'PASS' if ok else 'FAIL'}")
     print(f"PrimeSense model, IoU over the pixels with a reading only: "
           f"{np.nanmean(read_only):.3f} (worst {np.nanmin(read_only):.2f})")
+    if n_missing:
+        print(f"PrimeSense model, missing readings filled: {n_filled} of {n_missing} "
+              f"({100 * n_filled / n_missing:.1f} %), {100 * n_close / max(n_filled, 1):.1f} % "
+              f"of them within 2 % of the true depth, {n_far_body} set more than 2 % behind "
+              f"a body's true surface")
     print(f"default camera, depth and colour (rgb=): {np.nanmean(with_rgb):.3f} "
           f"(worst {np.nanmin(with_rgb):.2f})")
     print(f"segment_depth time, 256 x 256, median: {1000 * np.median(times[1:]):.2f} ms; "

@@ -179,13 +179,14 @@ def test_noisy_frames_keep_the_true_target_covered():
     for seed in range(4):
         scene = generate_scene(6, 900 + seed)
         truth = render(scene)
-        noisy = robot_view(PRIMESENSE.apply_to_observation(truth, rng),
-                           PRIMESENSE.effective_sigma)
+        frame = PRIMESENSE.apply_to_observation(truth, rng)
+        noisy = robot_view(frame, PRIMESENSE.effective_sigma)
         p = perc.update(noisy.without_truth()).p
         assert (p[truth.amodal_mask] > 0).mean() >= 0.95
         # the bare shelf that has a reading is still recognised through the noise (the
-        # projector's shadows beside the bodies have none: unknown, so they keep their mass)
-        bare = shows_bare_shelf(truth) & np.isfinite(noisy.depth)
+        # projector's shadows beside the bodies have none: robot_view fills them from the
+        # colour-matched neighbour, and where that leaves them unknown they keep their mass)
+        bare = shows_bare_shelf(truth) & np.isfinite(frame.depth)
         assert p[bare].sum() <= 0.01
 
 

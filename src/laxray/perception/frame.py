@@ -23,6 +23,7 @@ import numpy as np
 from ..camera import Camera
 from ..observation import Observation
 from ..scene import Shelf
+from .fill import fill_missing
 from .segment import DEFAULT_TARGET_HUE, detect_target, segment_depth
 
 __all__ = ["TargetColour", "drop_specks", "frame_observation", "robot_view", "target_labels"]
@@ -110,7 +111,7 @@ def drop_specks(segmentation: np.ndarray, depth: np.ndarray, min_pixels: int = 1
 
 def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
                       target_size: tuple[float, float, float], *, noise: float = 0.0,
-                      colour: TargetColour | None = None) -> Observation:
+                      colour: TargetColour | None = None, fill: bool = True) -> Observation:
     """The Observation a policy sees, from a depth and a colour image.
 
     Parameters
@@ -130,13 +131,19 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
         tolerances (:attr:`laxray.robot.sensor.SensorNoise.effective_sigma`).
     colour : TargetColour, optional
         Target colour thresholds (default green).
+    fill : bool, default True
+        Fill missing readings from the neighbour whose colour they continue
+        (:func:`~laxray.perception.fill.fill_missing`: a projector shadow takes the farther
+        surface's depth, a body's dropped edge pixels the body's) before segmenting; the
+        Observation's depth is then the filled one. A frame without missing readings is
+        unchanged.
 
     Returns
     -------
     Observation
-        Depth as float32 (NaN kept), the segmentation without specks (:func:`drop_specks`)
-        and with the target as its own label (:func:`target_labels`), the colour mask as
-        ``target_mask``, no amodal mask.
+        Depth as float32 (NaN kept where not filled), the segmentation without specks
+        (:func:`drop_specks`, counting real readings only) and with the target as its own
+        label (:func:`target_labels`), the colour mask as ``target_mask``, no amodal mask.
 
     Raises
     ------
@@ -148,7 +155,12 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
     if c.shape != (camera.height, camera.width, 3) or c.dtype != np.uint8:
         raise ValueError(f"colour image is {c.dtype} {c.shape}, expected uint8 "
                          f"{(camera.height, camera.width, 3)} for the camera")
-    seg = drop_specks(segment_depth(d, camera, shelf, noise=noise, rgb=c), d)  # checks the depth
+    real = d
+    if fill and d.ndim == 2 and d.shape == c.shape[:2]:
+        filled, done = fill_missing(d, c)
+        if done.any():
+            d = filled
+    seg = drop_specks(segment_depth(d, camera, shelf, noise=noise, rgb=c), real)  # checks depth
     mask = (colour or TargetColour()).detect(c)
     return Observation(depth=d.astype(np.float32), rgb=c, segmentation=target_labels(seg, mask),
                        target_mask=mask, camera=camera, shelf=shelf,
@@ -156,7 +168,7 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
 
 
 def robot_view(obs: Observation, noise: float = 0.0,
-               colour: TargetColour | None = None) -> Observation:
+               colour: TargetColour | None = None, fill: bool = True) -> Observation:
     """``obs`` with its segmentation and target mask recomputed from its own depth and colour.
 
     For a rendered (and possibly :class:`~laxray.robot.sensor.SensorNoise`-corrupted) observation:
@@ -164,5 +176,5 @@ def robot_view(obs: Observation, noise: float = 0.0,
     robot would compute in its place (:func:`frame_observation`).
     """
     out = frame_observation(obs.depth, obs.rgb, obs.camera, obs.shelf, obs.target_size,
-                            noise=noise, colour=colour)
+                            noise=noise, colour=colour, fill=fill)
     return replace(out, amodal_mask=None)
