@@ -194,3 +194,47 @@ def test_a_non_square_target_is_enumerated_at_the_squares_rotation_step():
     assert len(table) == grid.size
     table, _ = Reveal(turn_step=False).surviving(obs)
     assert len(table) == DEFAULT_GRID.size
+
+
+def test_background_memory_fills_a_vacated_pixel_with_what_an_earlier_frame_saw():
+    # frame 1: a short box in front on the left, a tall box behind on the right; the front box
+    # is pushed right, in front of the tall one (frame 2); moving it back should uncover the
+    # tall box again, not the empty shelf
+    from laxray.policy.actions import Action
+    from laxray.policy.memory import BackgroundMemory
+
+    s1 = make_scene([box(1, -0.1, 0.2, sx=0.08, sy=0.08, h=0.2),
+                     box(2, 0.1, 0.4, sx=0.1, sy=0.1, h=0.25),
+                     box(3, 0.25, 0.5, h=0.07)], 3)
+    obs1 = render(s1).without_truth()
+    right = max((a for a in candidates(obs1, max_distance=0.2)
+                 if a.label == 1 and a.direction == "right"), key=lambda a: a.distance)
+    s2, _ = push(s1, None, right.direction, right.distance, start=right.start)
+    obs2 = render(s2).without_truth()
+    pol = Reveal(background_memory=True)
+    pol.reset(ExactPerception())
+    views1 = pol.feasible(obs1)[0]
+    pol.remember(right, views1)
+    views2 = pol.feasible(obs2)[0]
+    behind = pol.behind(obs2)
+    assert behind is not None and pol.behind(obs1) is None
+    # the pixels the front box now covers of the tall one remember the tall one's depth
+    covered = (obs2.segmentation == 1) & (obs1.segmentation == 2)
+    assert covered.sum() > 50
+    assert np.allclose(behind[covered], obs1.depth[covered], atol=1e-6)
+    # the box's own old surface was swept away: not remembered
+    assert not np.isfinite(behind[(obs1.segmentation == 1) & (obs2.segmentation != 1)]).any()
+    v = next(v for v in views2 if v.label == 1)
+    back = Action(1, "left", right.body_shift + 0.005, (v.x_max + 0.01, right.start[1]), 0.005)
+    bare, remembered = predict(obs2, back, v), predict(obs2, back, v, background=behind)
+    gone = (obs2.segmentation == 1) & (remembered.segmentation != 1) & covered
+    assert gone.sum() > 50
+    # without the memory the vacated pixels show the empty shelf (deeper than the tall box),
+    # with it the tall box, as the simulator would show after the push back
+    s3, _ = push(s2, None, back.direction, back.distance, start=back.start)
+    real = render(s3)
+    assert (bare.depth[gone] > real.depth[gone] + 0.05).mean() > 0.9
+    assert np.median(np.abs(remembered.depth[gone] - real.depth[gone])) < 0.005
+    # a memory that has seen nothing changes nothing
+    empty = BackgroundMemory().observe(obs2)
+    assert np.array_equal(predict(obs2, back, v, background=empty).depth, bare.depth)

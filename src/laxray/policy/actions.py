@@ -11,7 +11,8 @@ visible mask, the camera and the shelf. For each visible occluder and each direc
 * the blade's way in from the open front must be clear of every seen point;
 * the depth image after the push is predicted by moving the body's pixels (back-projected,
   translated, re-projected) and filling the pixels it uncovers with the empty shelf, as if
-  nothing stood behind it (the paper's assumption).
+  nothing stood behind it (the paper's assumption), or with a remembered depth where one is
+  given (``background``: what earlier frames saw there, :mod:`laxray.policy.memory`).
 """
 
 from __future__ import annotations
@@ -312,19 +313,23 @@ def _move_group(depth, seg, labels, pixels, pts, shifts, bg, w2c, fx, fy, cx, cy
     return nd, ns
 
 
-def predict(obs: Observation, action: Action, view: BodyView | None = None) -> Observation:
+def predict(obs: Observation, action: Action, view: BodyView | None = None,
+            background: np.ndarray | None = None) -> Observation:
     """The observation expected after ``action``, assuming nothing stands behind the body.
 
-    The target mask loses the pixels the moved body would cover.
+    The target mask loses the pixels the moved body would cover. ``background`` (an ``(h, w)``
+    depth image, NaN where unknown: a :class:`~laxray.policy.memory.BackgroundMemory`'s) is
+    what the pixels the body vacates show where it has a value; elsewhere they show the empty
+    shelf.
     """
     if action.group:
-        return predict_group(obs, action)
+        return predict_group(obs, action, background=background)
     if view is None:
         view = next((v for v in body_views(obs) if v.label == action.label), None)
         if view is None:
             raise ValueError(f"no visible body with label {action.label}")
     depth, seg = _move_pixels(obs.depth, obs.segmentation, np.int32(action.label), view.pixels,
-                              view.points, action.body_shift, _background32(obs),
+                              view.points, action.body_shift, _fill(obs, background),
                               np.ascontiguousarray(obs.camera.world_to_camera), obs.camera.fx,
                               obs.camera.fy, obs.camera.cx, obs.camera.cy)
     mask = obs.target_mask & (seg != action.label)
@@ -335,8 +340,19 @@ def _background32(obs: Observation) -> np.ndarray:
     return background(obs.camera, obs.shelf)[0].astype(np.float32)
 
 
+def _fill(obs: Observation, remembered: np.ndarray | None) -> np.ndarray:
+    """What a vacated pixel shows: the remembered depth where there is one, else the shelf."""
+    shelf = _background32(obs)
+    if remembered is None:
+        return shelf
+    if remembered.shape != shelf.shape:
+        raise ValueError(f"background of shape {remembered.shape} for a {shelf.shape} image")
+    return np.where(np.isfinite(remembered), remembered, shelf).astype(np.float32)
+
+
 def predict_group(obs: Observation, action: Action,
-                  views: dict[int, BodyView] | None = None) -> Observation:
+                  views: dict[int, BodyView] | None = None,
+                  background: np.ndarray | None = None) -> Observation:
     """:func:`predict` for a push that carries ``action.group`` along with its body."""
     if views is None:
         views = {v.label: v for v in body_views(obs)}
@@ -353,7 +369,7 @@ def predict_group(obs: Observation, action: Action,
     shifts = np.concatenate([np.full(len(views[m].pixels), d) for m, d in zip(members, each,
                                                                              strict=True)])
     depth, seg = _move_group(obs.depth, obs.segmentation, labels, pixels, pts,
-                             shifts, _background32(obs),
+                             shifts, _fill(obs, background),
                              np.ascontiguousarray(obs.camera.world_to_camera), obs.camera.fx,
                              obs.camera.fy, obs.camera.cx, obs.camera.cy)
     mask = obs.target_mask & ~np.isin(seg, members)

@@ -56,6 +56,7 @@ from ..perception.occupancy import ExactOccupancy, PoseTable, pose_table, turn_m
 from .actions import Action, BodyView, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
+from .memory import BackgroundMemory, advance, swept_boxes
 from .options import push_options
 from .risk import RiskModel, push_features, shipped_risk_model
 from .sweeps import _collisions, push_sweep
@@ -132,6 +133,12 @@ class Reveal(Policy):
         non-square footprint, whose period is a half turn), so that every pose keeps a core
         and can be ruled out by what is seen; a cube's grid is unchanged. False: the
         perception's grid as it is.
+    background_memory : bool
+        Predict a push's vacated pixels with what earlier frames of the episode saw there
+        (:class:`~laxray.policy.memory.BackgroundMemory`: per pixel, the depth last seen
+        behind what stands there now, dropped where a push since swept; carried through the
+        lookahead's predicted pushes), the empty shelf only where nothing was seen. False: the
+        empty shelf everywhere (the paper's assumption).
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -146,6 +153,7 @@ class Reveal(Policy):
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
                  chain_apart: str = "drop", turn_step: bool = True,
+                 background_memory: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -177,6 +185,8 @@ class Reveal(Policy):
             raise ValueError(f"chain_apart must be 'drop' or 'leave', got {chain_apart!r}")
         self.chain_apart = chain_apart
         self.turn_step = bool(turn_step)
+        self.background_memory = bool(background_memory)
+        self._memory = BackgroundMemory(tol=0.01)
         self.collisions = collisions
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
@@ -195,6 +205,30 @@ class Reveal(Policy):
         """Start a new episode."""
         super().reset(perception)
         self._alive: np.ndarray | None = None
+        self._memory.reset()
+        self._swept: np.ndarray | None = None  # floor rectangles the last push swept
+        self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
+
+    def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
+        """:meth:`Policy.feasible`, after taking the frame into the background memory (with
+        ``background_memory``)."""
+        if self.background_memory:
+            behind = self._memory.observe(obs, self._swept)
+            self._swept = None
+            self._behind = (obs, behind)
+        return super().feasible(obs)
+
+    def remember(self, action: Action, views: list[BodyView]) -> None:
+        """:meth:`Policy.remember`, and what the push will sweep (for the background memory)."""
+        super().remember(action, views)
+        if self.background_memory:
+            self._swept = swept_boxes(action, {v.label: v for v in views})
+
+    def behind(self, obs: Observation) -> np.ndarray | None:
+        """The background memory behind ``obs`` when it is the current frame (None: none)."""
+        if self._behind is not None and self._behind[0] is obs:
+            return self._behind[1]
+        return None
 
     def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
         """The widened push set."""
@@ -231,16 +265,18 @@ class Reveal(Policy):
 
     def _scored(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                 actions: list[Action], views: list[BodyView], fallback: bool = False,
+                background: np.ndarray | None = None,
                 ) -> list[tuple[float, float, Action, Observation, np.ndarray]]:
         """``(R, expected share, action, prediction, revealed)`` per push, best first.
 
         Pushes that would cover the visible target more are left out; with ``fallback`` they
-        are what is returned when every push would.
+        are what is returned when every push would. ``background``: the remembered depth
+        behind ``obs`` the predictions fill vacated pixels with.
         """
         by_label = {v.label: v for v in views}
         out, covering = [], []
         for a in actions:
-            pred = predict(obs, a, by_label[a.label])
+            pred = predict(obs, a, by_label[a.label], background=background)
             if covers_target(obs, pred):
                 if fallback:
                     covering.append((a, pred))
@@ -267,19 +303,21 @@ class Reveal(Policy):
         r = float(revealed.mean()) if len(poses) else 0.0
         return r, float(shares.mean()) if len(poses) else 0.0, a, pred, revealed
 
-    def _value(self, obs: Observation, table: PoseTable, poses: np.ndarray, depth: int) -> float:
+    def _value(self, obs: Observation, table: PoseTable, poses: np.ndarray, depth: int,
+               background: np.ndarray | None = None) -> float:
         if len(poses) == 0:
             return 0.0
         views = body_views(obs)
-        scored = self._scored(obs, table, poses, self.options(obs, views), views)
+        scored = self._scored(obs, table, poses, self.options(obs, views), views,
+                              background=background)
         if not scored:
             return 0.0
         if depth == 1:
             return scored[0][0]
         best = 0.0
         for r, _, _, pred, revealed in scored[: self.beam]:
-            v = r + self.discount * (1.0 - r) * self._value(pred, table, poses[~revealed],
-                                                            depth - 1)
+            v = r + self.discount * (1.0 - r) * self._value(
+                pred, table, poses[~revealed], depth - 1, self._carried(background, obs, pred))
             best = max(best, v)
             if best >= 1.0 - 1e-12:
                 break
@@ -294,16 +332,26 @@ class Reveal(Policy):
         share of the surviving poses after the push. With ``last_resort``, the pushes that
         would cover the visible target more are ranked when no other is left.
         """
-        scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort)
+        bg = self.behind(obs)
+        scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort,
+                              background=bg)
         out = []
         for i, (r, soft, a, pred, revealed) in enumerate(scored):
             later = 0.0
             if self.horizon > 1 and r < 1.0 - 1e-12 and i < 2 * self.beam:
-                later = self._value(pred, table, poses[~revealed], self.horizon - 1)
+                later = self._value(pred, table, poses[~revealed], self.horizon - 1,
+                                    self._carried(bg, obs, pred))
             out.append((r + self.discount * (1.0 - r) * later, r, soft, a))
         # stable: among equal keys the order of _scored (longer push first) stands
         out.sort(key=lambda t: t[:3], reverse=True)
         return out
+
+    def _carried(self, background: np.ndarray | None, obs: Observation,
+                 pred: Observation) -> np.ndarray | None:
+        """The memory behind a predicted frame: what the push covered is remembered."""
+        if background is None:
+            return None
+        return advance(background, obs.depth, pred.depth, self._memory.tol)
 
     def risk_features(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                       views: list[BodyView], ranked: list[tuple[float, float, float, Action]],
