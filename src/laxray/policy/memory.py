@@ -29,25 +29,30 @@ from .actions import Action, BodyView, _rays
 
 
 def advance(memory: np.ndarray | None, before: np.ndarray, after: np.ndarray,
-            tol: float = 0.01) -> np.ndarray:
+            tol: float = 0.01, labels: np.ndarray | None = None,
+            before_labels: np.ndarray | None = None) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """The memory behind ``after``, given the one behind ``before``.
 
     ``before``'s depth where it is deeper than ``after``'s by more than ``tol`` (a seen
     surface something now stands in front of), else ``memory`` where it is deeper than
     ``after`` by more than ``tol``; NaN elsewhere. Where ``after`` has no reading the memory
-    is kept as it was.
+    is kept as it was. With ``labels`` (the memory's segmentation labels) and
+    ``before_labels`` (``before``'s), returns the new memory's labels too.
     """
     after = np.asarray(after, np.float32)
     before = np.asarray(before, np.float32)
     with np.errstate(invalid="ignore"):
         covered = before > after + tol
         out = np.where(covered, before, np.nan).astype(np.float32)
+        keep = np.zeros(after.shape, bool)
         if memory is not None:
-            behind = ~covered & (memory > after + tol)
-            out[behind] = memory[behind]
-            unread = ~np.isfinite(after)
-            out[unread] = memory[unread]
-    return out
+            keep = (~covered & (memory > after + tol)) | ~np.isfinite(after)
+            out[keep] = memory[keep]
+    if labels is None or before_labels is None:
+        return out
+    lab = np.where(covered, before_labels, 0).astype(np.int32)
+    lab[keep] = labels[keep]
+    return out, lab
 
 
 def swept_boxes(action: Action, views: dict[int, BodyView], margin: float = 0.01,
@@ -107,24 +112,49 @@ class BackgroundMemory:
     def reset(self) -> None:
         """Forget everything (a new episode)."""
         self.depth: np.ndarray | None = None  # remembered depth behind the last frame, NaN: none
+        self.labels: np.ndarray | None = None  # the segmentation label it was seen with
         self._frame: Observation | None = None
 
-    def observe(self, obs: Observation, moved: np.ndarray | None = None) -> np.ndarray:
+    def observe(self, obs: Observation, moved: np.ndarray | None = None,
+                pushed: tuple[int, ...] = ()) -> np.ndarray:
         """Take in a new frame; ``moved`` is the floor rectangles (:func:`swept_boxes`) the
-        push since the last frame swept. Returns the memory behind ``obs`` (NaN: none)."""
+        push since the last frame swept, ``pushed`` the labels it was planned to move. Returns
+        the memory behind ``obs`` (NaN: none).
+
+        Dropped before the frame is taken in: what lies in ``moved``; what was seen with a
+        label in ``pushed`` or with the label of a body that vacated pixels between the two
+        frames (``min_vacated`` of them or more: it moved, pushed along or not).
+        """
         prev = self._frame
         if prev is not None and obs is prev:
             return self.depth
         if (prev is None or prev.depth.shape != obs.depth.shape
-                or prev.camera.key != obs.camera.key):
+                or prev.camera.key != obs.camera.key or prev.segmentation is None
+                or obs.segmentation is None):
             self.depth = np.full(obs.depth.shape, np.nan, np.float32)
+            self.labels = np.zeros(obs.depth.shape, np.int32)
         else:
             before = np.array(prev.depth, np.float32)
-            memory = self.depth
+            before_labels = prev.segmentation
+            memory, labels = self.depth.copy(), self.labels
+            gone = set(int(g) for g in pushed) | self.vacated(prev, obs)
+            gone.discard(0)
+            if gone:
+                g = np.array(sorted(gone))
+                before[np.isin(before_labels, g)] = np.nan
+                memory[np.isin(labels, g)] = np.nan
             if moved is not None and len(moved):
                 before[in_boxes(prev, before, moved)] = np.nan
-                memory = memory.copy()
                 memory[in_boxes(prev, memory, moved)] = np.nan
-            self.depth = advance(memory, before, obs.depth, self.tol)
+            self.depth, self.labels = advance(memory, before, obs.depth, self.tol, labels,
+                                              before_labels)
         self._frame = obs
         return self.depth
+
+    def vacated(self, prev: Observation, obs: Observation, min_vacated: int = 20) -> set[int]:
+        """Labels of the bodies that left ``min_vacated`` or more of their pixels in ``prev``
+        (``obs`` sees deeper there by more than ``tol``): they moved."""
+        with np.errstate(invalid="ignore"):
+            left = (prev.segmentation > 0) & (obs.depth > prev.depth + self.tol)
+        lab, n = np.unique(prev.segmentation[left], return_counts=True)
+        return {int(v) for v, k in zip(lab, n, strict=True) if k >= min_vacated}

@@ -206,14 +206,15 @@ class Reveal(Policy):
         super().reset(perception)
         self._alive: np.ndarray | None = None
         self._memory.reset()
-        self._swept: np.ndarray | None = None  # floor rectangles the last push swept
+        self._swept: tuple[np.ndarray, tuple[int, ...]] | None = None  # the last push's
         self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """:meth:`Policy.feasible`, after taking the frame into the background memory (with
         ``background_memory``)."""
         if self.background_memory:
-            behind = self._memory.observe(obs, self._swept)
+            swept, pushed = self._swept or (None, ())
+            behind = self._memory.observe(obs, swept, pushed)
             self._swept = None
             self._behind = (obs, behind)
         return super().feasible(obs)
@@ -222,7 +223,8 @@ class Reveal(Policy):
         """:meth:`Policy.remember`, and what the push will sweep (for the background memory)."""
         super().remember(action, views)
         if self.background_memory:
-            self._swept = swept_boxes(action, {v.label: v for v in views})
+            self._swept = (swept_boxes(action, {v.label: v for v in views}),
+                           (action.label, *action.group))
 
     def behind(self, obs: Observation) -> np.ndarray | None:
         """The background memory behind ``obs`` when it is the current frame (None: none)."""
