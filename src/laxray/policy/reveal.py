@@ -56,7 +56,7 @@ from ..perception.occupancy import ExactOccupancy, PoseTable, pose_table, turn_m
 from .actions import Action, BodyView, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
-from .memory import BackgroundMemory, advance, swept_boxes
+from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
 from .options import push_options
 from .risk import RiskModel, push_features, shipped_risk_model
 from .sweeps import _collisions, push_sweep
@@ -139,6 +139,10 @@ class Reveal(Policy):
         behind what stands there now, dropped where a push since swept; carried through the
         lookahead's predicted pushes), the empty shelf only where nothing was seen. False: the
         empty shelf everywhere (the paper's assumption).
+    memory_sweep : bool
+        With ``background_memory``, a push's prediction does not use what is remembered inside
+        the floor rectangles it sweeps (:func:`~laxray.policy.memory.swept_boxes`): a hidden
+        body standing in the push's way is carried along, not left behind.
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -153,7 +157,7 @@ class Reveal(Policy):
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
                  chain_apart: str = "drop", turn_step: bool = True,
-                 background_memory: bool = False,
+                 background_memory: bool = False, memory_sweep: bool = True,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -186,6 +190,7 @@ class Reveal(Policy):
         self.chain_apart = chain_apart
         self.turn_step = bool(turn_step)
         self.background_memory = bool(background_memory)
+        self.memory_sweep = bool(memory_sweep)
         self._memory = BackgroundMemory(tol=0.01)
         self.collisions = collisions
         self.sweep = sweep
@@ -278,7 +283,10 @@ class Reveal(Policy):
         by_label = {v.label: v for v in views}
         out, covering = [], []
         for a in actions:
-            pred = predict(obs, a, by_label[a.label], background=background)
+            bg = background
+            if bg is not None and self.memory_sweep:  # what the push runs into goes along
+                bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
+            pred = predict(obs, a, by_label[a.label], background=bg)
             if covers_target(obs, pred):
                 if fallback:
                     covering.append((a, pred))
