@@ -238,3 +238,18 @@ def test_background_memory_fills_a_vacated_pixel_with_what_an_earlier_frame_saw(
     # a memory that has seen nothing changes nothing
     empty = BackgroundMemory().observe(obs2)
     assert np.array_equal(predict(obs2, back, v, background=empty).depth, bare.depth)
+
+
+def test_background_memory_advance_remembers_what_is_covered_and_forgets_what_is_seen():
+    from laxray.policy.memory import advance
+
+    nan = np.nan
+    before = np.array([[1.0, 1.0, 0.5, nan]], np.float32)
+    after = np.array([[0.5, 1.0, 0.5, 0.4]], np.float32)
+    memory = np.array([[nan, 0.8, 0.9, 0.7]], np.float32)
+    out, lab = advance(memory, before, after, 0.01, np.array([[0, 4, 5, 6]]),
+                       np.array([[2, 0, 3, 0]]))
+    # covered: the earlier frame's surface; seen through (0.8 < 1.0): forgotten; still behind
+    # the same front: kept; no earlier reading but a memory behind: kept
+    assert np.allclose(out, [[1.0, nan, 0.9, 0.7]], equal_nan=True)
+    assert lab.tolist() == [[2, 0, 5, 6]]

@@ -40,7 +40,15 @@ default because they did no better on the benchmark (docs/results.md): shorter p
 (``fractions``), pushes all the way to the wall (``sweep``), counting poses a push would
 run into as not revealed (``collisions``), pushes shortened where the blade's plate would
 sweep a seen body along (``plate``) and a memory that lets the target have moved a grid step
-(``memory_slack``).
+(``memory_slack``). A background memory (``background_memory``:
+:class:`~laxray.policy.memory.BackgroundMemory`, the depth earlier frames saw behind what stands
+at a pixel now, used for the pixels a predicted push vacates instead of the empty shelf) is
+also off: it makes the predictions right where a surface was seen, but on design seeds (7 and
+13, 6 and 8 occluders, 200 episodes) ``held-out-shapes`` went from 186 to 184 found and
+``paper`` from 196 to 194 (``python benchmarks/condition_failures.py --conditions
+held-out-shapes --set background_memory=true``; ``python benchmarks/reveal_variants.py --world
+foss --seeds 7 13 --counts 6 8 --scenes 50 --variant '{}' --variant '{"background_memory":
+true}'``; docs/robustness.md, held-out paragraph).
 """
 
 from __future__ import annotations
