@@ -253,3 +253,13 @@ def test_background_memory_advance_remembers_what_is_covered_and_forgets_what_is
     # the same front: kept; no earlier reading but a memory behind: kept
     assert np.allclose(out, [[1.0, nan, 0.9, 0.7]], equal_nan=True)
     assert lab.tolist() == [[2, 0, 5, 6]]
+
+
+def test_extra_obstacle_points_shorten_a_push():
+    s = make_scene([box(1, -0.1, 0.25), box(2, 0.2, 0.5, h=0.07)], 2)
+    obs = render(s).without_truth()
+    free = max(a.distance for a in push_options(obs) if a.label == 1 and a.direction == "right")
+    wall = np.array([[0.0, 0.26, 0.05]])  # a remembered surface 7.5 cm right of the box's edge
+    short = max(a.distance for a in push_options(obs, extra=(wall, np.array([-2])))
+                if a.label == 1 and a.direction == "right")
+    assert free > 0.15 and short < 0.09

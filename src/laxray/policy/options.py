@@ -66,7 +66,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  max_distance: float = 0.3, touch: float = 0.02, max_group: int = 3,
                  fractions: tuple[float, ...] = (1.0, 0.5), sweep: bool = False,
                  plate: bool = False, hold: float | None = None, apart: str = "drop",
-                 wall_margin: float = 0.0) -> list[Action]:
+                 wall_margin: float = 0.0,
+                 extra: tuple[np.ndarray, np.ndarray] | None = None) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -111,6 +112,12 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         until the row it pushes (every seen body met in turn) is packed against the wall, or
         the row meets the target.
 
+    extra : tuple of numpy.ndarray, optional
+        Further obstacle points ``(n, 3)`` and their owners (a visible body's label, or a
+        negative number for a body not seen now): remembered surfaces
+        (:class:`~laxray.policy.memory.BackgroundMemory`) that stop pushes and blades as seen
+        points do.
+
     Returns
     -------
     list of Action
@@ -124,6 +131,9 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     blade = blade or BladeSpec()
     by_label = {v.label: v for v in views}
     pts, owner = seen_points(obs, views)
+    if extra is not None and len(extra[0]):
+        pts = np.concatenate([pts, extra[0]])
+        owner = np.concatenate([owner, np.asarray(extra[1], owner.dtype)])
     hw = obs.shelf.width / 2
     t2 = blade.thickness / 2
     out: list[Action] = []

@@ -61,7 +61,7 @@ import numpy as np
 from ..observation import Observation
 from ..perception.belief import Belief, ExactPerception, Perception
 from ..perception.occupancy import ExactOccupancy, PoseTable, pose_table, turn_matched
-from .actions import Action, BodyView, body_views, predict
+from .actions import Action, BodyView, _rays, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
 from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
@@ -151,6 +151,10 @@ class Reveal(Policy):
         With ``background_memory``, a push's prediction does not use what is remembered inside
         the floor rectangles it sweeps (:func:`~laxray.policy.memory.swept_boxes`): a hidden
         body standing in the push's way is carried along, not left behind.
+    memory_obstacles : bool
+        With ``background_memory``, the remembered body surfaces stop pushes and blades as
+        seen points do (``extra`` of :func:`~laxray.policy.options.push_options`), in the
+        current frame's pushes (not in the lookahead's).
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -166,6 +170,7 @@ class Reveal(Policy):
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
                  chain_apart: str = "drop", turn_step: bool = True,
                  background_memory: bool = False, memory_sweep: bool = True,
+                 memory_obstacles: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -199,6 +204,7 @@ class Reveal(Policy):
         self.turn_step = bool(turn_step)
         self.background_memory = bool(background_memory)
         self.memory_sweep = bool(memory_sweep)
+        self.memory_obstacles = bool(memory_obstacles)
         self._memory = BackgroundMemory(tol=0.01)
         self.collisions = collisions
         self.sweep = sweep
@@ -250,7 +256,25 @@ class Reveal(Policy):
         return push_options(obs, views, max_group=3 if self.chains else 1,
                             fractions=self.fractions, insertions=self.insertions,
                             sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate,
-                            hold=self.chain_hold, apart=self.chain_apart)
+                            hold=self.chain_hold, apart=self.chain_apart,
+                            extra=self._remembered_points(obs, views))
+
+    def _remembered_points(self, obs: Observation, views: list[BodyView],
+                           ) -> tuple[np.ndarray, np.ndarray] | None:
+        """With ``memory_obstacles``: the remembered body surfaces behind the current frame as
+        obstacle points, owned by their body's label where it is seen now, else -2."""
+        behind = self.behind(obs) if self.memory_obstacles else None
+        labels = self._memory.labels
+        if behind is None or labels is None:
+            return None
+        keep = (np.isfinite(behind) & (labels > 0)).ravel()
+        if not keep.any():
+            return None
+        rays = _rays(obs)
+        pts = obs.camera.position + behind.ravel()[keep, None].astype(float) * rays[keep]
+        lab = labels.ravel()[keep]
+        seen = np.array([v.label for v in views])
+        return pts, np.where(np.isin(lab, seen), lab, -2)
 
     def _occupancy(self) -> ExactOccupancy:
         if isinstance(self.perception, ExactPerception):
