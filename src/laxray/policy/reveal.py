@@ -40,7 +40,15 @@ default because they did no better on the benchmark (docs/results.md): shorter p
 (``fractions``), pushes all the way to the wall (``sweep``), counting poses a push would
 run into as not revealed (``collisions``), pushes shortened where the blade's plate would
 sweep a seen body along (``plate``) and a memory that lets the target have moved a grid step
-(``memory_slack``).
+(``memory_slack``). A background memory (``background_memory``:
+:class:`~laxray.policy.memory.BackgroundMemory`, the depth earlier frames saw behind what stands
+at a pixel now, used for the pixels a predicted push vacates instead of the empty shelf) is
+also off: it makes the predictions right where a surface was seen, but on design seeds (7 and
+13, 6 and 8 occluders, 200 episodes) ``held-out-shapes`` went from 186 to 184 found and
+``paper`` from 196 to 194 (``python benchmarks/condition_failures.py --conditions
+held-out-shapes --set background_memory=true``; ``python benchmarks/reveal_variants.py --world
+foss --seeds 7 13 --counts 6 8 --scenes 50 --variant '{}' --variant '{"background_memory":
+true}'``; docs/robustness.md, held-out paragraph).
 """
 
 from __future__ import annotations
@@ -53,9 +61,10 @@ import numpy as np
 from ..observation import Observation
 from ..perception.belief import Belief, ExactPerception, Perception
 from ..perception.occupancy import ExactOccupancy, PoseTable, pose_table, turn_matched
-from .actions import Action, BodyView, body_views, predict
+from .actions import Action, BodyView, _rays, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
+from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
 from .options import push_options
 from .risk import RiskModel, push_features, shipped_risk_model
 from .sweeps import _collisions, push_sweep
@@ -132,6 +141,20 @@ class Reveal(Policy):
         non-square footprint, whose period is a half turn), so that every pose keeps a core
         and can be ruled out by what is seen; a cube's grid is unchanged. False: the
         perception's grid as it is.
+    background_memory : bool
+        Predict a push's vacated pixels with what earlier frames of the episode saw there
+        (:class:`~laxray.policy.memory.BackgroundMemory`: per pixel, the depth last seen
+        behind what stands there now, dropped where a push since swept; carried through the
+        lookahead's predicted pushes), the empty shelf only where nothing was seen. False: the
+        empty shelf everywhere (the paper's assumption).
+    memory_sweep : bool
+        With ``background_memory``, a push's prediction does not use what is remembered inside
+        the floor rectangles it sweeps (:func:`~laxray.policy.memory.swept_boxes`): a hidden
+        body standing in the push's way is carried along, not left behind.
+    memory_obstacles : bool
+        With ``background_memory``, the remembered body surfaces stop pushes and blades as
+        seen points do (``extra`` of :func:`~laxray.policy.options.push_options`), in the
+        current frame's pushes (not in the lookahead's).
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -146,6 +169,8 @@ class Reveal(Policy):
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
                  chain_apart: str = "drop", turn_step: bool = True,
+                 background_memory: bool = False, memory_sweep: bool = True,
+                 memory_obstacles: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -177,6 +202,10 @@ class Reveal(Policy):
             raise ValueError(f"chain_apart must be 'drop' or 'leave', got {chain_apart!r}")
         self.chain_apart = chain_apart
         self.turn_step = bool(turn_step)
+        self.background_memory = bool(background_memory)
+        self.memory_sweep = bool(memory_sweep)
+        self.memory_obstacles = bool(memory_obstacles)
+        self._memory = BackgroundMemory(tol=0.01)
         self.collisions = collisions
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
@@ -195,13 +224,57 @@ class Reveal(Policy):
         """Start a new episode."""
         super().reset(perception)
         self._alive: np.ndarray | None = None
+        self._memory.reset()
+        self._swept: tuple[np.ndarray, tuple[int, ...]] | None = None  # the last push's
+        self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
+
+    def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
+        """:meth:`Policy.feasible`, after taking the frame into the background memory (with
+        ``background_memory``)."""
+        if self.background_memory:
+            swept, pushed = self._swept or (None, ())
+            behind = self._memory.observe(obs, swept, pushed)
+            self._swept = None
+            self._behind = (obs, behind)
+        return super().feasible(obs)
+
+    def remember(self, action: Action, views: list[BodyView]) -> None:
+        """:meth:`Policy.remember`, and what the push will sweep (for the background memory)."""
+        super().remember(action, views)
+        if self.background_memory:
+            self._swept = (swept_boxes(action, {v.label: v for v in views}),
+                           (action.label, *action.group))
+
+    def behind(self, obs: Observation) -> np.ndarray | None:
+        """The background memory behind ``obs`` when it is the current frame (None: none)."""
+        if self._behind is not None and self._behind[0] is obs:
+            return self._behind[1]
+        return None
 
     def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
         """The widened push set."""
         return push_options(obs, views, max_group=3 if self.chains else 1,
                             fractions=self.fractions, insertions=self.insertions,
                             sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate,
-                            hold=self.chain_hold, apart=self.chain_apart)
+                            hold=self.chain_hold, apart=self.chain_apart,
+                            extra=self._remembered_points(obs, views))
+
+    def _remembered_points(self, obs: Observation, views: list[BodyView],
+                           ) -> tuple[np.ndarray, np.ndarray] | None:
+        """With ``memory_obstacles``: the remembered body surfaces behind the current frame as
+        obstacle points, owned by their body's label where it is seen now, else -2."""
+        behind = self.behind(obs) if self.memory_obstacles else None
+        labels = self._memory.labels
+        if behind is None or labels is None:
+            return None
+        keep = (np.isfinite(behind) & (labels > 0)).ravel()
+        if not keep.any():
+            return None
+        rays = _rays(obs)
+        pts = obs.camera.position + behind.ravel()[keep, None].astype(float) * rays[keep]
+        lab = labels.ravel()[keep]
+        seen = np.array([v.label for v in views])
+        return pts, np.where(np.isin(lab, seen), lab, -2)
 
     def _occupancy(self) -> ExactOccupancy:
         if isinstance(self.perception, ExactPerception):
@@ -231,16 +304,21 @@ class Reveal(Policy):
 
     def _scored(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                 actions: list[Action], views: list[BodyView], fallback: bool = False,
+                background: np.ndarray | None = None,
                 ) -> list[tuple[float, float, Action, Observation, np.ndarray]]:
         """``(R, expected share, action, prediction, revealed)`` per push, best first.
 
         Pushes that would cover the visible target more are left out; with ``fallback`` they
-        are what is returned when every push would.
+        are what is returned when every push would. ``background``: the remembered depth
+        behind ``obs`` the predictions fill vacated pixels with.
         """
         by_label = {v.label: v for v in views}
         out, covering = [], []
         for a in actions:
-            pred = predict(obs, a, by_label[a.label])
+            bg = background
+            if bg is not None and self.memory_sweep:  # what the push runs into goes along
+                bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
+            pred = predict(obs, a, by_label[a.label], background=bg)
             if covers_target(obs, pred):
                 if fallback:
                     covering.append((a, pred))
@@ -267,19 +345,21 @@ class Reveal(Policy):
         r = float(revealed.mean()) if len(poses) else 0.0
         return r, float(shares.mean()) if len(poses) else 0.0, a, pred, revealed
 
-    def _value(self, obs: Observation, table: PoseTable, poses: np.ndarray, depth: int) -> float:
+    def _value(self, obs: Observation, table: PoseTable, poses: np.ndarray, depth: int,
+               background: np.ndarray | None = None) -> float:
         if len(poses) == 0:
             return 0.0
         views = body_views(obs)
-        scored = self._scored(obs, table, poses, self.options(obs, views), views)
+        scored = self._scored(obs, table, poses, self.options(obs, views), views,
+                              background=background)
         if not scored:
             return 0.0
         if depth == 1:
             return scored[0][0]
         best = 0.0
         for r, _, _, pred, revealed in scored[: self.beam]:
-            v = r + self.discount * (1.0 - r) * self._value(pred, table, poses[~revealed],
-                                                            depth - 1)
+            v = r + self.discount * (1.0 - r) * self._value(
+                pred, table, poses[~revealed], depth - 1, self._carried(background, obs, pred))
             best = max(best, v)
             if best >= 1.0 - 1e-12:
                 break
@@ -294,16 +374,26 @@ class Reveal(Policy):
         share of the surviving poses after the push. With ``last_resort``, the pushes that
         would cover the visible target more are ranked when no other is left.
         """
-        scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort)
+        bg = self.behind(obs)
+        scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort,
+                              background=bg)
         out = []
         for i, (r, soft, a, pred, revealed) in enumerate(scored):
             later = 0.0
             if self.horizon > 1 and r < 1.0 - 1e-12 and i < 2 * self.beam:
-                later = self._value(pred, table, poses[~revealed], self.horizon - 1)
+                later = self._value(pred, table, poses[~revealed], self.horizon - 1,
+                                    self._carried(bg, obs, pred))
             out.append((r + self.discount * (1.0 - r) * later, r, soft, a))
         # stable: among equal keys the order of _scored (longer push first) stands
         out.sort(key=lambda t: t[:3], reverse=True)
         return out
+
+    def _carried(self, background: np.ndarray | None, obs: Observation,
+                 pred: Observation) -> np.ndarray | None:
+        """The memory behind a predicted frame: what the push covered is remembered."""
+        if background is None:
+            return None
+        return advance(background, obs.depth, pred.depth, self._memory.tol)
 
     def risk_features(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                       views: list[BodyView], ranked: list[tuple[float, float, float, Action]],
