@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 from scipy import ndimage
 
@@ -98,3 +99,18 @@ def detect_target(rgb: np.ndarray, hue: tuple[float, float] = DEFAULT_TARGET_HUE
         keep[0] = False
         mask = keep[lab]
     return mask
+
+
+@nb.njit(cache=True)
+def chroma_excess(ra, ga, ba, na, rb, gb, bb, nb_, colour_tol, rgb_noise):
+    """How far two colour sums (``na`` and ``nb_`` pixels) differ in chromaticity beyond the
+    tolerance (``colour_tol`` widened by 3.5 sigma of the colour noise ``rgb_noise``):
+    > 0 differs, <= 0 one colour, NaN when either is too dark (under 30 levels) to tell."""
+    sa = (ra + ga + ba) / na
+    sb = (rb + gb + bb) / nb_
+    if sa < 30.0 or sb < 30.0:
+        return math.nan
+    d = max(abs(ra / (sa * na) - rb / (sb * nb_)), abs(ga / (sa * na) - gb / (sb * nb_)),
+            abs(ba / (sa * na) - bb / (sb * nb_)))
+    sig = rgb_noise * math.sqrt(1.0 / (na * sa * sa) + 1.0 / (nb_ * sb * sb))
+    return d - (colour_tol + 3.5 * sig)

@@ -39,6 +39,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .colour import chroma_excess
+
 __all__ = ["fill_missing"]
 
 
@@ -67,14 +69,7 @@ def _match(pr, pg, pb, pn, sr, sg, sb, sn, colour_tol, rgb_noise):
     """Whether two colour sums (``pn`` and ``sn`` pixels) have one chromaticity."""
     if pn < 1 or sn < 2:
         return False
-    ps = (pr + pg + pb) / pn
-    ss = (sr + sg + sb) / sn
-    if ps < 30.0 or ss < 30.0:
-        return False
-    d = max(abs(pr / (ps * pn) - sr / (ss * sn)), abs(pg / (ps * pn) - sg / (ss * sn)),
-            abs(pb / (ps * pn) - sb / (ss * sn)))
-    sig = rgb_noise * math.sqrt(1.0 / (pn * ps * ps) + 1.0 / (sn * ss * ss))
-    return d <= colour_tol + 3.5 * sig
+    return chroma_excess(pr, pg, pb, pn, sr, sg, sb, sn, colour_tol, rgb_noise) <= 0.0
 
 
 @nb.njit(cache=True)

@@ -65,7 +65,7 @@ import numpy as np
 from ..camera import Camera
 from ..render import background
 from ..scene import Shelf
-from .colour import DEFAULT_TARGET_HUE, detect_target, rgb_to_hsv
+from .colour import DEFAULT_TARGET_HUE, chroma_excess, detect_target, rgb_to_hsv
 from .segment_quality import match_labels, segmentation_iou
 
 __all__ = [
@@ -232,14 +232,7 @@ def _colour_cut(rgb, fg, v, u, dv, du, colour_tol, rgb_noise):
         rb, gb, bb, nb_ = _window(rgb, fg, v + 1, v + 3, u - 1, u + 2)
     if na < 2 or nb_ < 2:
         return False
-    sa = (ra + ga + ba) / na
-    sb = (rb + gb + bb) / nb_
-    if sa < 30.0 or sb < 30.0:
-        return False
-    d = max(abs(ra / (sa * na) - rb / (sb * nb_)), abs(ga / (sa * na) - gb / (sb * nb_)),
-            abs(ba / (sa * na) - bb / (sb * nb_)))
-    sig = rgb_noise * math.sqrt(1.0 / (na * sa * sa) + 1.0 / (nb_ * sb * sb))
-    return d > colour_tol + 3.5 * sig
+    return chroma_excess(ra, ga, ba, na, rb, gb, bb, nb_, colour_tol, rgb_noise) > 0.0
 
 
 @nb.njit(cache=True)
