@@ -27,8 +27,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..observation import Observation
-from ..perception.belief import Belief
+from ..perception.belief import Belief, Perception
 from ..render import visible_fraction
+from ..scene import Scene
 from ..sim.physics import Blade, push
 from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
@@ -97,13 +98,13 @@ class Foresight(Reveal):
         self._blade = Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
         self.name = "foresight"
 
-    def reset(self, perception=None) -> None:
+    def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode."""
         super().reset(perception)
         self._step = 0
         self.last_losses: list[float] = []
 
-    def _solvable(self, scene) -> bool:
+    def _solvable(self, scene: Scene) -> bool:
         return plan(scene, self.success, self.depth, self.budget, blade=self._blade) is not None
 
     def losses(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
