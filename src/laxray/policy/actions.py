@@ -91,6 +91,15 @@ class Action:
         """-1 for left, +1 for right."""
         return -1.0 if self.direction == "left" else 1.0
 
+    @property
+    def planned_moves(self) -> list[tuple[int, float]]:
+        """``(label, signed x displacement)`` the push is planned to give each body it moves,
+        the pushed one first, then ``group``'s."""
+        members = [self.label, *self.group]
+        each = ([self.sign * abs(v) for v in self.shifts] if self.shifts
+                else [self.body_shift] * len(members))
+        return list(zip(members, each, strict=True))
+
     def to_dict(self) -> dict:
         """JSON-friendly form."""
         out = {"label": int(self.label), "direction": self.direction,
@@ -364,10 +373,7 @@ def predict_group(obs: Observation, action: Action,
     pts = np.concatenate([views[m].points for m in members])
     labels = np.concatenate([np.full(len(views[m].pixels), m, dtype=np.int32)
                              for m in members])
-    each = ([action.sign * abs(v) for v in action.shifts] if action.shifts
-            else [action.body_shift] * len(members))
-    shifts = np.concatenate([np.full(len(views[m].pixels), d) for m, d in zip(members, each,
-                                                                             strict=True)])
+    shifts = np.concatenate([np.full(len(views[m].pixels), d) for m, d in action.planned_moves])
     depth, seg = _move_group(obs.depth, obs.segmentation, labels, pixels, pts,
                              shifts, _fill(obs, background),
                              np.ascontiguousarray(obs.camera.world_to_camera), obs.camera.fx,

@@ -60,11 +60,8 @@ def swept_boxes(action: Action, views: dict[int, BodyView], margin: float = 0.01
     """``(k, 4)`` floor rectangles ``(x0, x1, y0, y1)`` a push sweeps: each moved body's guessed
     footprint (its seen x range, from its nearest seen point back by its seen width) from where
     it stands to where it is planned to go, and the blade's lane, grown by ``margin``."""
-    members = [action.label, *action.group]
-    each = ([action.sign * abs(v) for v in action.shifts] if action.shifts
-            else [action.body_shift] * len(members))
     boxes = []
-    for m, d in zip(members, each, strict=True):
+    for m, d in action.planned_moves:
         v = views.get(m)
         if v is None:
             continue

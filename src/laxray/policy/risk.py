@@ -93,11 +93,8 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
             standing = _collisions(table.poses, poses, hx, hy,
                                    guessed_sweep(obs, a, by, moved=False))
             hit_guess = float((moving & ~standing).mean())
-        members = [a.label, *a.group]
-        shifts = ([a.sign * abs(s) for s in a.shifts] if a.shifts
-                  else [a.body_shift] * len(members))
         gaps = [hw - (by[m].x_max + d) if a.direction == "right" else by[m].x_min + d + hw
-                for m, d in zip(members, shifts, strict=True) if m in by]
+                for m, d in a.planned_moves if m in by]
         body = by[a.label]
         shallow = float(a.start[1] - body.y_front < 0.35 * max(body.width, 0.02))
         rows.append([v, r, soft, best_v - v, best_r - r, hit_seen, hit_guess,

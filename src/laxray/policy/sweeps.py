@@ -76,11 +76,8 @@ def push_sweep(obs: Observation, action: Action, views: dict[int, BodyView],
                blade_thickness: float = 0.01) -> np.ndarray:
     """What a planned push sweeps through: the blade plate from the open front to its tip,
     and the seen points of every body it moves, as segments ``(y, x0, x1)``."""
-    members = [action.label, *action.group]
-    each = ([action.sign * abs(v) for v in action.shifts] if action.shifts
-            else [action.body_shift] * len(members))
     segs = [swept_segments(views[m].points, d, obs.target_size[2])
-            for m, d in zip(members, each, strict=True) if m in views]
+            for m, d in action.planned_moves if m in views]
     t2 = blade_thickness / 2
     x, travel = action.start[0], action.sign * action.distance
     ys = np.arange(0.0, action.start[1], 0.005)
@@ -97,11 +94,8 @@ def guessed_sweep(obs: Observation, action: Action, views: dict[int, BodyView],
     by its seen width (the paper's occluders, square cuboids and cylinders, are as deep as they
     are wide). With ``moved=False`` the footprints where they stand now.
     """
-    members = [action.label, *action.group]
-    each = ([action.sign * abs(v) for v in action.shifts] if action.shifts
-            else [action.body_shift] * len(members))
     segs = []
-    for m, d in zip(members, each, strict=True):
+    for m, d in action.planned_moves:
         v = views.get(m)
         if v is None:
             continue
