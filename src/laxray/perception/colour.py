@@ -114,3 +114,22 @@ def chroma_excess(ra, ga, ba, na, rb, gb, bb, nb_, colour_tol, rgb_noise):
             abs(ba / (sa * na) - bb / (sb * nb_)))
     sig = rgb_noise * math.sqrt(1.0 / (na * sa * sa) + 1.0 / (nb_ * sb * sb))
     return d - (colour_tol + 3.5 * sig)
+
+
+@nb.njit(cache=True)
+def window_colour(rgb, mask, v0, v1, u0, u1):
+    """Channel sums of the ``mask`` pixels in rows v0..v1-1, columns u0..u1-1 (the window
+    clipped to the image), and their count."""
+    height, width = mask.shape
+    r = 0.0
+    g = 0.0
+    b = 0.0
+    n = 0
+    for y in range(max(v0, 0), min(v1, height)):
+        for x in range(max(u0, 0), min(u1, width)):
+            if mask[y, x]:
+                r += rgb[y, x, 0]
+                g += rgb[y, x, 1]
+                b += rgb[y, x, 2]
+                n += 1
+    return r, g, b, n

@@ -39,7 +39,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .colour import chroma_excess
+from .colour import chroma_excess, window_colour
 
 __all__ = ["fill_missing"]
 
@@ -48,20 +48,9 @@ __all__ = ["fill_missing"]
 def _side(rgb, valid, v, u0, u1, vertical):
     """Channel sums and count of the valid pixels in a 3-wide window: along a row, rows
     v-1..v+1 and columns u0..u1-1; along a column (``vertical``), the transpose."""
-    height, width = valid.shape
-    r = 0.0
-    g = 0.0
-    b = 0.0
-    n = 0
-    for a in range(v - 1, v + 2):
-        for c in range(u0, u1):
-            y, x = (c, a) if vertical else (a, c)
-            if 0 <= y < height and 0 <= x < width and valid[y, x]:
-                r += rgb[y, x, 0]
-                g += rgb[y, x, 1]
-                b += rgb[y, x, 2]
-                n += 1
-    return r, g, b, n
+    if vertical:
+        return window_colour(rgb, valid, u0, u1, v - 1, v + 2)
+    return window_colour(rgb, valid, v - 1, v + 2, u0, u1)
 
 
 @nb.njit(cache=True)

@@ -65,7 +65,13 @@ import numpy as np
 from ..camera import Camera
 from ..render import background
 from ..scene import Shelf
-from .colour import DEFAULT_TARGET_HUE, chroma_excess, detect_target, rgb_to_hsv
+from .colour import (
+    DEFAULT_TARGET_HUE,
+    chroma_excess,
+    detect_target,
+    rgb_to_hsv,
+    window_colour,
+)
 from .segment_quality import match_labels, segmentation_iou
 
 __all__ = [
@@ -196,25 +202,6 @@ def _cut(wpp, wp, wq, wqn, okpp, okp, okq, okqn, concavity_tol, jump_rel, jump_m
 
 
 @nb.njit(cache=True)
-def _window(rgb, fg, v0, v1, u0, u1):
-    """Sum of the colour of the foreground pixels in rows v0..v1-1, columns u0..u1-1, and
-    their count (the window clipped to the image)."""
-    height, width = fg.shape
-    r = 0.0
-    g = 0.0
-    b = 0.0
-    n = 0
-    for y in range(max(v0, 0), min(v1, height)):
-        for x in range(max(u0, 0), min(u1, width)):
-            if fg[y, x]:
-                r += rgb[y, x, 0]
-                g += rgb[y, x, 1]
-                b += rgb[y, x, 2]
-                n += 1
-    return r, g, b, n
-
-
-@nb.njit(cache=True)
 def _colour_cut(rgb, fg, v, u, dv, du, colour_tol, rgb_noise):
     """Whether the colours on the two sides of the link (v, u) -> (v + dv, u + du) differ.
 
@@ -225,11 +212,11 @@ def _colour_cut(rgb, fg, v, u, dv, du, colour_tol, rgb_noise):
     brightness; windows darker than 10 levels a channel say nothing.
     """
     if dv == 0:  # horizontal link: p side columns u-1, u; q side u+1, u+2
-        ra, ga, ba, na = _window(rgb, fg, v - 1, v + 2, u - 1, u + 1)
-        rb, gb, bb, nb_ = _window(rgb, fg, v - 1, v + 2, u + 1, u + 3)
+        ra, ga, ba, na = window_colour(rgb, fg, v - 1, v + 2, u - 1, u + 1)
+        rb, gb, bb, nb_ = window_colour(rgb, fg, v - 1, v + 2, u + 1, u + 3)
     else:
-        ra, ga, ba, na = _window(rgb, fg, v - 1, v + 1, u - 1, u + 2)
-        rb, gb, bb, nb_ = _window(rgb, fg, v + 1, v + 3, u - 1, u + 2)
+        ra, ga, ba, na = window_colour(rgb, fg, v - 1, v + 1, u - 1, u + 2)
+        rb, gb, bb, nb_ = window_colour(rgb, fg, v + 1, v + 3, u - 1, u + 2)
     if na < 2 or nb_ < 2:
         return False
     return chroma_excess(ra, ga, ba, na, rb, gb, bb, nb_, colour_tol, rgb_noise) > 0.0
