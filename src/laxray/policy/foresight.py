@@ -142,16 +142,10 @@ class Foresight(Reveal):
                views: list[BodyView]) -> Action | None:
         """REVEAL's best push among its ``top``, less the share of imagined scenes it loses."""
         table, poses = self.surviving(obs)
-        ranked = self.ranked(obs, table, poses, actions, views)
+        ranked, order, value = self.risk_order(obs, table, poses, actions, views)
         self._step += 1
         if not ranked:
             return None
-        value = np.array([r[0] for r in ranked])
-        order = list(range(len(ranked)))
-        if self.risk > 0 and len(ranked) >= 2:  # REVEAL's order (Reveal.order)
-            x = self.risk_features(obs, table, poses, views, ranked)
-            value[: len(x)] -= self.risk * self.risk_model.predict(x)
-            order = sorted(range(len(x)), key=lambda i: -value[i]) + order[len(x):]
         head = order[: self.top]
         lost, hit = self.losses(obs, views, table.poses[poses], [ranked[i][3] for i in head])
         self.last_losses = lost.tolist()

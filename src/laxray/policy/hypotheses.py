@@ -85,9 +85,10 @@ class Imagination:
         self.obs = obs
         self.depth_factor = (float(lo), float(hi))
         self.tol = float(tol)
-        self.outlines = [seen_outline(v) for v in views if len(v.points) >= 3]
-        self.labels = [v.label for v in views if len(v.points) >= 3]
-        self.widths = [max(v.width, 0.01) for v in views if len(v.points) >= 3]
+        seen = [v for v in views if len(v.points) >= 3]
+        self.outlines = [seen_outline(v) for v in seen]
+        self.labels = [v.label for v in seen]
+        self.widths = [max(v.width, 0.01) for v in seen]
         self.fronts = [_hull(xy, 0.0) for xy, _, _ in self.outlines]
         self.target_id = max(self.labels, default=0) + 1
 

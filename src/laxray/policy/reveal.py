@@ -408,17 +408,28 @@ class Reveal(Policy):
         return push_features(obs, table, poses, views, ranked, visible_now,
                              top=self.risk_top if top is None else top)
 
+    def risk_order(self, obs: Observation, table: PoseTable, poses: np.ndarray,
+                   actions: list[Action], views: list[BodyView],
+                   ) -> tuple[list[tuple[float, float, float, Action]], list[int], np.ndarray]:
+        """:meth:`ranked`, the indices of its pushes in REVEAL's order and each push's score:
+        ``value - risk * P(lost)`` for the ``risk_top`` of highest value, which are ordered by
+        it, then the rest by value (their score is their value)."""
+        ranked = self.ranked(obs, table, poses, actions, views)
+        score = np.array([r[0] for r in ranked], dtype=float)
+        order = list(range(len(ranked)))
+        if self.risk <= 0 or len(ranked) < 2:
+            return ranked, order, score
+        x = self.risk_features(obs, table, poses, views, ranked)
+        score[: len(x)] = x[:, 0] - self.risk * self.risk_model.predict(x)
+        # stable: ties keep value order
+        return ranked, sorted(range(len(x)), key=lambda i: -score[i]) + order[len(x):], score
+
     def order(self, obs: Observation, table: PoseTable, poses: np.ndarray,
               actions: list[Action], views: list[BodyView]) -> list[Action]:
         """Every push, best first: the ``risk_top`` of highest value by
         ``value - risk * P(lost)``, then the rest by value."""
-        ranked = self.ranked(obs, table, poses, actions, views)
-        if self.risk <= 0 or len(ranked) < 2:
-            return [r[3] for r in ranked]
-        x = self.risk_features(obs, table, poses, views, ranked)
-        score = x[:, 0] - self.risk * self.risk_model.predict(x)
-        top = sorted(range(len(x)), key=lambda i: -score[i])  # stable: ties keep value order
-        return [ranked[i][3] for i in top] + [r[3] for r in ranked[len(x):]]
+        ranked, order, _ = self.risk_order(obs, table, poses, actions, views)
+        return [ranked[i][3] for i in order]
 
     def choose(self, obs: Observation, belief: Belief, actions: list[Action],
                views: list[BodyView]) -> Action | None:
