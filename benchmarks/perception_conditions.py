@@ -17,8 +17,9 @@ sensor model with its segmentation and target mask recomputed from the noisy dep
 (as the search does). Metrics are ``laxray.learn.train.metrics`` (as ``laxray evaluate``):
 IoU of the peak-1 maps binarised at 0.1 (and at 0.5), soft IoU, per-pixel accuracy, averaged
 over the condition's scenes. The last column is exact perception's IoU from the same frame
-the network sees (about 1 for a noiseless frame, the label's own): what the frame still tells
-without a network. Needs torch.
+the network sees (pose enumeration with the label's settings, the bare shelf not zeroed: about
+1 for a noiseless frame, the label's own): what the frame still tells without a network.
+Needs torch.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import numpy as np
 from laxray.bench import scene_seed
 from laxray.bench.conditions import CONDITIONS, SUITE_CONDITIONS, get_condition
 from laxray.learn.train import metrics
-from laxray.perception.factory import make_perception
+from laxray.perception.belief import ExactPerception
 from laxray.perception.frame import robot_view
 from laxray.perception.learned import LearnedOccupancy
 from laxray.perception.occupancy import ExactOccupancy
@@ -44,14 +45,16 @@ ROOT = 1000
 COUNTS = (2, 4, 6, 8)
 
 
-def condition_metrics(name: str, scenes: int, net: LearnedOccupancy) -> dict[str, float]:
+def condition_metrics(name: str, scenes: int, net: LearnedOccupancy,
+                      fill: bool = True) -> dict[str, float]:
     """Mean metrics of the network against exact occupancy over ``scenes`` scenes of
-    condition ``name``."""
+    condition ``name`` (``fill=False``: a noisy frame's missing readings left unfilled)."""
     cond = get_condition(name)
     world_name, options = parse_world_spec(cond.world)
     world = make_world(world_name, **options)
     exact = ExactOccupancy()
-    robot_exact = make_perception("exact", "min", None, allow_missing=True)
+    # the label's own kind (bare-shelf pixels not zeroed, as laxray dataset labels its images)
+    robot_exact = ExactPerception(ExactOccupancy(bare_shelf=False), allow_missing=True)
     per: dict[str, list[float]] = {}
     t0 = time.perf_counter()
     try:
@@ -66,7 +69,7 @@ def condition_metrics(name: str, scenes: int, net: LearnedOccupancy) -> dict[str
             if cond.noise:
                 rng = np.random.default_rng([seed, 7])
                 seen = robot_view(PRIMESENSE.apply_to_observation(obs, rng),
-                                  PRIMESENSE.effective_sigma)
+                                  PRIMESENSE.effective_sigma, fill=fill)
             pred = net.maps(seen.depth[None], seen.target_mask[None], seen.target_size)
             truth = np.asarray(label, dtype=float)[None]
             for k, v in metrics(pred, truth).items():
@@ -89,6 +92,9 @@ def main(argv: list[str] | None = None) -> int:
                     choices=list(CONDITIONS), metavar="NAME",
                     help="conditions (default: every one but mujoco)")
     ap.add_argument("--weights", default=None, help="network weights (default: the shipped)")
+    ap.add_argument("--no-fill", action="store_true",
+                    help="leave a noisy frame's missing readings unfilled (as before "
+                         "laxray.perception.fill)")
     args = ap.parse_args(argv)
     net = LearnedOccupancy(args.weights)
     print(f"command: python benchmarks/perception_conditions.py "
@@ -98,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     print("| condition | IoU | IoU@0.5 | soft IoU | accuracy | exact's IoU | seconds |")
     print("|---|---|---|---|---|---|---|")
     for name in args.conditions:
-        m = condition_metrics(name, args.scenes, net)
+        m = condition_metrics(name, args.scenes, net, fill=not args.no_fill)
         print(f"| {name} | {m['iou']:.3f} | {m['iou50']:.3f} | {m['soft_iou']:.3f} | "
               f"{m['accuracy']:.3f} | {m['exact_iou']:.3f} | {m['seconds']:.0f} |", flush=True)
     return 0

@@ -8,7 +8,9 @@ searches in which the world moved the target by 1 cm or more. Run from the repos
     python benchmarks/reveal_variants.py --world mujoco --seeds 13 21 --counts 6 8 --scenes 25 \
         --variant '{}' --variant '{"insertions": [0.75, 0.5, 0.2]}'
 
-Each ``--variant`` is a JSON object of :class:`laxray.policy.reveal.Reveal` keyword arguments
+``--condition`` draws the scenes of a named condition (``laxray.bench.conditions``: its
+generator options and, for ``primesense`` and ``hard``, its sensor model; not ``mujoco``, which
+is ``--world mujoco``). Each ``--variant`` is a JSON object of :class:`laxray.policy.reveal.Reveal` keyword arguments
 (``{}``: the defaults); a ``"policy"`` key names another policy built the same way (e.g.
 ``{"policy": "foresight", "samples": 16}``).
 """
@@ -24,19 +26,25 @@ import time
 import numpy as np
 from speed_search import machine
 
+from laxray.bench.conditions import CONDITIONS, get_condition
 from laxray.bench.runner import scene_seed
 from laxray.policy import make_policy
 from laxray.search import search
-from laxray.sim.generate import generate_scene
 from laxray.sim.world import make_world
 
 
 def run(variant: dict, world: str, friction: float, seeds: list[int], counts: list[int],
-        scenes: int) -> dict:
+        scenes: int, condition: str = "paper") -> dict:
     """Search every design scene with ``Reveal(**variant)`` (or the policy the variant names);
     the figures of one row."""
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in variant.items()}
     name = kwargs.pop("policy", "reveal")
+    cond = get_condition(condition)
+    noise = None
+    if cond.noise:
+        from laxray.robot.sensor import PRIMESENSE
+
+        noise = PRIMESENSE
     found, big, pushes, moved = [], [], [], []
     t0 = time.perf_counter()
     for seed in seeds:
@@ -44,8 +52,8 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
             for i in range(scenes):
                 s = scene_seed(seed, n, i)
                 w = make_world(world, **({"friction": friction} if world == "mujoco" else {}))
-                ep = search(generate_scene(n, s), make_policy(name, **kwargs), world=w,
-                            world_seed=s)
+                ep = search(cond.scene(n, s), make_policy(name, **kwargs), world=w,
+                            world_seed=s, noise=noise, noise_seed=s)
                 w.close()
                 found.append(ep.success)
                 if n == max(counts):
@@ -66,6 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[13, 21])
     p.add_argument("--counts", type=int, nargs="+", default=[6, 8])
     p.add_argument("--scenes", type=int, default=25, help="scenes per seed and count")
+    p.add_argument("--condition", default="paper",
+                   choices=[c for c in CONDITIONS if c != "mujoco"],
+                   help="the scenes (and sensor) of a named condition (default paper)")
     p.add_argument("--variant", action="append", default=None, metavar="JSON",
                    help="Reveal keyword arguments (repeat for several; default: {})")
     args = p.parse_args(argv)
@@ -74,13 +85,17 @@ def main(argv: list[str] | None = None) -> int:
     print("command: python benchmarks/reveal_variants.py "
           + shlex.join(sys.argv[1:] if argv is None else argv))
     world = args.world + (f" (friction {args.friction:g})" if args.world == "mujoco" else "")
-    print(f"world: {world}; root seeds {args.seeds}; counts {args.counts}; "
+    if 0 in args.seeds:
+        p.error("root seed 0 is the reported one: choose parameters on other seeds")
+    print(f"world: {world}; condition {args.condition}; root seeds {args.seeds}; "
+          f"counts {args.counts}; "
           f"{args.scenes} scenes each\n")
     print(f"| variant | found | found at {max(args.counts)} occ. | pushes | target moved "
           ">= 1 cm | s |")
     print("|---|---|---|---|---|---|")
     for v in variants:
-        r = run(v, args.world, args.friction, args.seeds, args.counts, args.scenes)
+        r = run(v, args.world, args.friction, args.seeds, args.counts, args.scenes,
+                args.condition)
         print(f"| `{json.dumps(v)}` | {r['found']} of {r['of']} | {r['largest']:.1%} | "
               f"{r['pushes']:.2f} | {r['target_moved']:.1%} | {r['seconds']:.0f} |", flush=True)
     return 0

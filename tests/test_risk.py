@@ -188,10 +188,20 @@ def test_reveal_checks_its_risk_arguments(tmp_path: Path):
 
 def test_label_scene_rows_and_labels():
     spec = RiskSpec(seeds=(100,), counts=(6,), scenes=1, top=3)
-    x, lost = label_scene((100, 6, 0), spec)
+    x, lost = label_scene(("paper", 100, 6, 0), spec)
     assert x.shape[1] == N and len(x) == len(lost) > 0 and lost.dtype == bool
-    x2, lost2 = label_scene((100, 6, 0), spec)
+    x2, lost2 = label_scene(("paper", 100, 6, 0), spec)
     assert np.array_equal(x, x2) and np.array_equal(lost, lost2)
+
+
+def test_label_scene_searches_the_conditions_scene():
+    spec = RiskSpec(seeds=(100,), counts=(6,), scenes=1, top=3,
+                    conditions=("paper", "aspect-4:1"))
+    assert spec.jobs() == [("paper", 100, 6, 0), ("aspect-4:1", 100, 6, 0)]
+    x, _ = label_scene(("paper", 100, 6, 0), spec)
+    y, _ = label_scene(("aspect-4:1", 100, 6, 0), spec)
+    assert x.shape[1] == y.shape[1] == N
+    assert x.shape != y.shape or not np.array_equal(x, y)  # another target: another search
 
 
 def test_spec_refuses_bad_values():
@@ -199,6 +209,13 @@ def test_spec_refuses_bad_values():
         RiskSpec(scenes=0)
     with pytest.raises(ValueError, match="occluder counts"):
         RiskSpec(counts=(0,))
+    with pytest.raises(ValueError, match="unknown condition 'cube'.*known: paper"):
+        RiskSpec(conditions=("cube",))
+    for name in ("primesense", "mujoco", "hard"):
+        with pytest.raises(ValueError, match="noiseless FOSS"):
+            RiskSpec(conditions=(name,))
+    with pytest.raises(ValueError, match="repeat"):
+        RiskSpec(conditions=("paper", "paper"))
 
 
 def test_train_risk_command_writes_a_usable_model(tmp_path: Path, capsys):
@@ -210,6 +227,7 @@ def test_train_risk_command_writes_a_usable_model(tmp_path: Path, capsys):
     assert f"wrote {out}" in text and "lost" in text
     m = RiskModel.load(out)
     assert m.meta["rows"] > 0 and m.meta["command"].startswith("laxray train-risk")
+    assert m.meta["by_condition"] == {"paper": {"rows": m.meta["rows"], "lost": m.meta["lost"]}}
     assert not list(tmp_path.glob("*.part"))
 
 
@@ -218,6 +236,8 @@ def test_train_risk_command_writes_a_usable_model(tmp_path: Path, capsys):
     (["--out", "{tmp}/no/such/risk.json"], "does not exist"),
     (["--scenes", "0"], "positive integer"),
     (["--l2", "-1"], "--l2 must be"),
+    (["--conditions", "cube"], "unknown condition 'cube'"),
+    (["--conditions", "primesense"], "noiseless FOSS"),
 ])
 def test_train_risk_command_errors(tmp_path: Path, capsys, argv, fragment):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]

@@ -34,8 +34,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--counts", type=positive_int_arg, nargs="+", default=list(DEFAULT_COUNTS),
                    metavar="N", help="occluder counts (default: "
                                      f"{' '.join(map(str, DEFAULT_COUNTS))})")
+    p.add_argument("--conditions", nargs="+", default=list(d.conditions), metavar="NAME",
+                   help="named conditions whose scenes are searched, noiseless FOSS ones "
+                        "(paper, aspect-1:2 ... aspect-4:1, held-out-shapes, camera-jitter; "
+                        "default: %(default)s)")
     p.add_argument("--scenes", type=positive_int_arg, default=d.scenes, metavar="N",
-                   help="scenes per seed and count (default %(default)s)")
+                   help="scenes per condition, seed and count (default %(default)s)")
     p.add_argument("--top", type=positive_int_arg, default=d.top, metavar="N",
                    help="pushes tried per step (default %(default)s)")
     p.add_argument("--depth", type=positive_int_arg, default=d.depth, metavar="N",
@@ -63,7 +67,7 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
         raise CLIError(f"--l2 must be a number >= 0, got {args.l2}")
     try:
         spec = RiskSpec(tuple(args.seeds), tuple(args.counts), args.scenes, args.top,
-                        args.depth)
+                        args.depth, conditions=tuple(args.conditions))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     bar = None

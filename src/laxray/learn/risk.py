@@ -1,6 +1,8 @@
 """Training data for REVEAL's risk model: pushes labelled lost or not by the oracle.
 
-Each FOSS scene is searched with ``reveal`` ranking by value alone (``risk=0``). At every step
+Each FOSS scene (of each named condition: the paper's, or a target aspect, held-out occluders,
+a jittered camera; :mod:`laxray.bench.conditions`) is searched with ``reveal`` ranking by value
+alone (``risk=0``). At every step
 where the oracle (which sees the true scene, :func:`laxray.oracle.plan`) still finds a way to
 reveal the target, the ``top`` pushes of highest value are each tried in FOSS; a push is
 *lost* when after it the target is neither revealed nor revealable by the oracle within
@@ -20,12 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..bench import scene_seed
+from ..bench.conditions import PAPER, get_condition
 from ..oracle import plan
 from ..perception.belief import ExactPerception
 from ..policy.reveal import Reveal
 from ..policy.risk import FEATURES, RiskModel, auc, fit_risk
 from ..render import render, visible_fraction
-from ..sim import generate_scene
 from ..sim.physics import push
 
 #: The default training scenes: root seeds none of the benchmark, design or check runs use.
@@ -53,6 +55,10 @@ class RiskSpec:
         Push budget of each search.
     success : float
         Visible fraction that counts as revealed.
+    conditions : tuple of str
+        Named conditions whose scenes are searched (:mod:`laxray.bench.conditions`), each with
+        ``scenes`` scenes per seed and count: noiseless FOSS conditions only (a sensor model
+        or another world does not change what the labels are made of).
     """
 
     seeds: tuple[int, ...] = DEFAULT_SEEDS
@@ -63,10 +69,20 @@ class RiskSpec:
     budget: int = 3000
     max_steps: int = 10
     success: float = 0.9
+    conditions: tuple[str, ...] = (PAPER,)
 
     def __post_init__(self) -> None:
         if not self.seeds or not self.counts:
             raise ValueError("need at least one seed and one occluder count")
+        if not self.conditions:
+            raise ValueError("need at least one condition")
+        for name in self.conditions:
+            cond = get_condition(name)  # ValueError naming the known ones
+            if cond.noise or cond.world:
+                raise ValueError(f"condition {cond.name!r} changes the sensor or the world, "
+                                 "not the scenes: train on noiseless FOSS conditions")
+        if len(set(map(str.lower, self.conditions))) != len(self.conditions):
+            raise ValueError(f"conditions repeat: {list(self.conditions)}")
         for c in self.counts:
             if not 1 <= c <= 30:
                 raise ValueError(f"occluder counts must be 1 to 30, got {c}")
@@ -76,9 +92,10 @@ class RiskSpec:
         if not 0.0 < self.success <= 1.0:
             raise ValueError(f"success must be in (0, 1], got {self.success}")
 
-    def jobs(self) -> list[tuple[int, int, int]]:
-        """``(seed, count, index)`` of every scene."""
-        return [(s, c, i) for s in self.seeds for c in self.counts for i in range(self.scenes)]
+    def jobs(self) -> list[tuple[str, int, int, int]]:
+        """``(condition, seed, count, index)`` of every scene."""
+        return [(k, s, c, i) for k in self.conditions for s in self.seeds for c in self.counts
+                for i in range(self.scenes)]
 
 
 def _alive(scene, spec: RiskSpec) -> bool:
@@ -86,10 +103,14 @@ def _alive(scene, spec: RiskSpec) -> bool:
     return plan(scene, spec.success, max_depth=spec.depth, budget=spec.budget) is not None
 
 
-def label_scene(job: tuple[int, int, int], spec: RiskSpec) -> tuple[np.ndarray, np.ndarray]:
-    """Feature rows and lost labels of one scene's search (see the module's docstring)."""
-    seed, count, index = job
-    scene = generate_scene(count, scene_seed(seed, count, index))
+def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Feature rows and lost labels of one scene's search (see the module's docstring).
+
+    ``job`` is ``(condition, root seed, occluders, index)``, as :meth:`RiskSpec.jobs` lists.
+    """
+    condition, seed, count, index = job
+    scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
     policy = Reveal(risk=0.0)
     policy.reset(ExactPerception())
     rows, lost = [], []
@@ -117,25 +138,27 @@ def label_scene(job: tuple[int, int, int], spec: RiskSpec) -> tuple[np.ndarray, 
     return x, np.asarray(lost, bool)
 
 
-def _label(args: tuple[tuple[int, int, int], RiskSpec]) -> tuple[np.ndarray, np.ndarray]:
+def _label(args: tuple[tuple[str, int, int, int], RiskSpec]) -> tuple[np.ndarray, np.ndarray]:
     return label_scene(*args)
 
 
 def risk_data(spec: RiskSpec, workers: int = 1,
               progress: Callable[[int], None] | None = None,
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows, lost labels and the root seed of each row, over every scene of ``spec``.
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rows, lost labels, and the root seed and condition of each row, over every scene of
+    ``spec``.
 
     ``progress(n)`` is called with the number of scenes just finished.
     """
     jobs = spec.jobs()
-    xs, ys, seeds = [], [], []
+    xs, ys, seeds, conds = [], [], [], []
 
     def add(job, res):
         x, y = res
         xs.append(x)
         ys.append(y)
-        seeds.append(np.full(len(y), job[0]))
+        seeds.append(np.full(len(y), job[1]))
+        conds.append(np.full(len(y), job[0], dtype=object))
         if progress is not None:
             progress(1)
 
@@ -147,7 +170,7 @@ def risk_data(spec: RiskSpec, workers: int = 1,
             for job, res in zip(jobs, ex.map(_label, [(j, spec) for j in jobs], chunksize=2),
                                 strict=True):
                 add(job, res)
-    return np.concatenate(xs), np.concatenate(ys), np.concatenate(seeds)
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(seeds), np.concatenate(conds)
 
 
 def held_out_auc(x: np.ndarray, lost: np.ndarray, groups: np.ndarray, l2: float = 1.0) -> float:
@@ -166,10 +189,10 @@ def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
                command: Sequence[str] | None = None) -> RiskModel:
     """Label ``spec``'s scenes and fit the risk model on all of them.
 
-    The model's ``meta`` records the spec, the row counts and the AUC of leave-one-seed-out
-    fits (``nan`` with a single seed).
+    The model's ``meta`` records the spec, the row counts (in all and per condition) and the
+    AUC of leave-one-seed-out fits (``nan`` with a single seed).
     """
-    x, lost, seeds = risk_data(spec, workers, progress)
+    x, lost, seeds, conds = risk_data(spec, workers, progress)
     if len(lost) == 0 or lost.min() == lost.max():
         raise ValueError(f"the {len(lost)} pushes labelled are all "
                          f"{'lost' if lost.all() else 'not lost'}: use more scenes")
@@ -177,7 +200,9 @@ def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
     meta = {"spec": {k: (list(v) if isinstance(v, tuple) else v)
                      for k, v in spec.__dict__.items()},
             "rows": int(len(lost)), "lost": int(lost.sum()), "l2": l2,
-            "held_out_auc": None if np.isnan(held) else round(held, 4)}
+            "held_out_auc": None if np.isnan(held) else round(held, 4),
+            "by_condition": {k: {"rows": int((conds == k).sum()),
+                                 "lost": int(lost[conds == k].sum())} for k in spec.conditions}}
     if command is not None:
         meta["command"] = shlex.join(command)
     return fit_risk(x, lost, l2, meta=meta)
