@@ -10,9 +10,9 @@ searches in which the world moved the target by 1 cm or more. Run from the repos
 
 ``--condition`` draws the scenes of a named condition (``laxray.bench.conditions``: its
 generator options and, for ``primesense`` and ``hard``, its sensor model; not ``mujoco``, which
-is ``--world mujoco``). Each ``--variant`` is a JSON object of :class:`laxray.policy.reveal.Reveal` keyword arguments
-(``{}``: the defaults); a ``"policy"`` key names another policy built the same way (e.g.
-``{"policy": "foresight", "samples": 16}``).
+is ``--world mujoco``). Each ``--variant`` is a JSON object of
+:class:`laxray.policy.reveal.Reveal` keyword arguments (``{}``: the defaults); a ``"policy"``
+key names another policy built the same way (e.g. ``{"policy": "foresight", "samples": 16}``).
 """
 
 from __future__ import annotations
