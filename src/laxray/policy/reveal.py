@@ -64,6 +64,7 @@ from ..perception.occupancy import ExactOccupancy, PoseTable, pose_table, turn_m
 from .actions import Action, BodyView, _rays, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
+from .experience import Experience
 from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
 from .options import push_options
 from .risk import RiskModel, push_features, shipped_risk_model
@@ -155,6 +156,15 @@ class Reveal(Policy):
         With ``background_memory``, the remembered body surfaces stop pushes and blades as
         seen points do (``extra`` of :func:`~laxray.policy.options.push_options`), in the
         current frame's pushes (not in the lookahead's).
+    experience : bool
+        Predict a push already made from the layout the current frame shows by the frame that
+        followed it (:class:`~laxray.policy.experience.Experience`), not by the empty-shelf
+        guess, wherever the lookahead meets that layout: a push whose prediction proved wrong
+        is not expected to reveal again what it did not reveal.
+    lookahead_risk : bool
+        At the lookahead's last level, value a predicted frame by its best push less that
+        push's learned risk (as the root chooses), not by the best push's reveal alone: a push
+        is not worth making for a continuation the policy would then decline as too risky.
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -170,7 +180,8 @@ class Reveal(Policy):
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
                  chain_apart: str = "drop", turn_step: bool = True,
                  background_memory: bool = False, memory_sweep: bool = True,
-                 memory_obstacles: bool = False,
+                 memory_obstacles: bool = False, experience: bool = False,
+                 lookahead_risk: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -206,6 +217,10 @@ class Reveal(Policy):
         self.memory_sweep = bool(memory_sweep)
         self.memory_obstacles = bool(memory_obstacles)
         self._memory = BackgroundMemory(tol=0.01)
+        self.experience = bool(experience)
+        self.lookahead_risk = bool(lookahead_risk)
+        self._experience = Experience()
+        self._frame: Observation | None = None
         self.collisions = collisions
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
@@ -225,12 +240,18 @@ class Reveal(Policy):
         super().reset(perception)
         self._alive: np.ndarray | None = None
         self._memory.reset()
+        self._experience.reset()
+        self._frame = None
         self._swept: tuple[np.ndarray, tuple[int, ...]] | None = None  # the last push's
         self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """:meth:`Policy.feasible`, after taking the frame into the background memory (with
-        ``background_memory``)."""
+        ``background_memory``) and the outcome of the last push into the experience (with
+        ``experience``)."""
+        if self.experience:
+            self._experience.observe(obs)
+            self._frame = obs
         if self.background_memory:
             swept, pushed = self._swept or (None, ())
             behind = self._memory.observe(obs, swept, pushed)
@@ -239,8 +260,11 @@ class Reveal(Policy):
         return super().feasible(obs)
 
     def remember(self, action: Action, views: list[BodyView]) -> None:
-        """:meth:`Policy.remember`, and what the push will sweep (for the background memory)."""
+        """:meth:`Policy.remember`, and what the push will sweep (for the background memory)
+        and the frame it is made from (for the experience)."""
         super().remember(action, views)
+        if self.experience and self._frame is not None:
+            self._experience.made(self._frame, action)
         if self.background_memory:
             self._swept = (swept_boxes(action, {v.label: v for v in views}),
                            (action.label, *action.group))
@@ -304,21 +328,24 @@ class Reveal(Policy):
 
     def _scored(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                 actions: list[Action], views: list[BodyView], fallback: bool = False,
-                background: np.ndarray | None = None,
+                background: np.ndarray | None = None, outcomes: bool = False,
                 ) -> list[tuple[float, float, Action, Observation, np.ndarray]]:
         """``(R, expected share, action, prediction, revealed)`` per push, best first.
 
         Pushes that would cover the visible target more are left out; with ``fallback`` they
         are what is returned when every push would. ``background``: the remembered depth
-        behind ``obs`` the predictions fill vacated pixels with.
+        behind ``obs`` the predictions fill vacated pixels with. ``outcomes``: a push already
+        made from this layout is predicted by the frame that followed it.
         """
         by_label = {v.label: v for v in views}
         out, covering = [], []
         for a in actions:
-            bg = background
-            if bg is not None and self.memory_sweep:  # what the push runs into goes along
-                bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
-            pred = predict(obs, a, by_label[a.label], background=bg)
+            pred = self._experience.outcome(obs, a) if outcomes else None
+            if pred is None:
+                bg = background
+                if bg is not None and self.memory_sweep:  # what the push runs into goes along
+                    bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
+                pred = predict(obs, a, by_label[a.label], background=bg)
             if covers_target(obs, pred):
                 if fallback:
                     covering.append((a, pred))
@@ -351,10 +378,15 @@ class Reveal(Policy):
             return 0.0
         views = body_views(obs)
         scored = self._scored(obs, table, poses, self.options(obs, views), views,
-                              background=background)
+                              background=background, outcomes=self.experience)
         if not scored:
             return 0.0
         if depth == 1:
+            if self.lookahead_risk and self.risk > 0 and len(scored) > 1:
+                # the push the policy would take there: its reveal less its learned risk
+                ranked = [(r, r, soft, a) for r, soft, a, _, _ in scored]
+                x = self.risk_features(obs, table, poses, views, ranked)
+                return max(0.0, float((x[:, 0] - self.risk * self.risk_model.predict(x)).max()))
             return scored[0][0]
         best = 0.0
         for r, _, _, pred, revealed in scored[: self.beam]:
@@ -376,7 +408,7 @@ class Reveal(Policy):
         """
         bg = self.behind(obs)
         scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort,
-                              background=bg)
+                              background=bg, outcomes=self.experience)
         out = []
         for i, (r, soft, a, pred, revealed) in enumerate(scored):
             later = 0.0
