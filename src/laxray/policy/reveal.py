@@ -48,7 +48,12 @@ also off: it makes the predictions right where a surface was seen, but on design
 ``paper`` from 196 to 194 (``python benchmarks/condition_failures.py --conditions
 held-out-shapes --set background_memory=true``; ``python benchmarks/reveal_variants.py --world
 foss --seeds 7 13 --counts 6 8 --scenes 50 --variant '{}' --variant '{"background_memory":
-true}'``; docs/robustness.md, held-out paragraph).
+true}'``; docs/robustness.md, held-out paragraph). So are two answers to the search shuttling
+a body back and forth: predicting a push already made from the same layout by the frame it
+gave (``experience``) and valuing the lookahead's last level less the learned risk
+(``lookahead_risk``): on the design seeds of ``aspect-3:1``, ``aspect-4:1`` and
+``held-out-shapes`` they find within three scenes of the default (docs/robustness.md, "Tried on
+the wide targets").
 """
 
 from __future__ import annotations
