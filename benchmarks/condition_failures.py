@@ -40,6 +40,7 @@ from laxray.bench import scene_seed
 from laxray.bench.conditions import get_condition
 from laxray.policy.base import make_policy
 from laxray.policy.reveal import Reveal
+from laxray.robot.sensor import sensor_model
 from laxray.search import search
 from laxray.sim.physics import push
 from laxray.sim.planner import plan
@@ -79,11 +80,7 @@ def parse_option(text: str) -> tuple[str, object]:
 def episode(cond, count: int, seed: int, policy: str, noiseless: bool = False):
     """Search the condition's scene (with its sensor model unless ``noiseless``)."""
     scene = cond.scene(count, seed)
-    noise = None
-    if cond.noise and not noiseless:
-        from laxray.robot.sensor import PRIMESENSE
-
-        noise = PRIMESENSE
+    noise = None if noiseless else sensor_model(cond.noise)
     pol = Recording(**OPTIONS) if policy == "reveal" else make_policy(policy)
     ep = search(scene, pol, "exact", 10, 0.9, noise=noise, noise_seed=seed, world_seed=seed)
     return scene, ep, getattr(pol, "trace", [])

@@ -29,6 +29,7 @@ from speed_search import machine
 from laxray.bench.conditions import CONDITIONS, get_condition
 from laxray.bench.runner import scene_seed
 from laxray.policy import make_policy
+from laxray.robot.sensor import sensor_model
 from laxray.search import search
 from laxray.sim.world import make_world
 
@@ -40,11 +41,7 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in variant.items()}
     name = kwargs.pop("policy", "reveal")
     cond = get_condition(condition)
-    noise = None
-    if cond.noise:
-        from laxray.robot.sensor import PRIMESENSE
-
-        noise = PRIMESENSE
+    noise = sensor_model(cond.noise)
     found, big, pushes, moved = [], [], [], []
     t0 = time.perf_counter()
     for seed in seeds:

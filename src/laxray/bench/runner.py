@@ -117,14 +117,11 @@ def run_task(task: Task) -> dict[str, Any]:
         ep = oracle_search(scene, task.max_steps, task.success_at, world=world,
                            world_seed=task.scene_seed)
     else:
-        noise = None
-        if task.noise:
-            from ..robot.sensor import PRIMESENSE
+        from ..robot.sensor import sensor_model
 
-            noise = PRIMESENSE
         ep = search(scene, task.policy, task.perception, task.max_steps, task.success_at,
-                    task.fusion, noise=noise, noise_seed=task.scene_seed, world=world,
-                    world_seed=task.scene_seed)
+                    task.fusion, noise=sensor_model(task.noise), noise_seed=task.scene_seed,
+                    world=world, world_seed=task.scene_seed)
     if not isinstance(world, str):
         world.close()
     rec = asdict(task)

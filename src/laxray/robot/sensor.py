@@ -46,7 +46,7 @@ import numpy as np
 from ..camera import PRIMESENSE_HFOV_DEG, Camera
 from ..observation import Observation
 
-__all__ = ["PRIMESENSE", "SensorNoise", "default_intrinsics"]
+__all__ = ["PRIMESENSE", "SensorNoise", "default_intrinsics", "sensor_model"]
 
 
 def default_intrinsics(width: int, height: int) -> tuple[float, float, float, float]:
@@ -241,6 +241,22 @@ class SensorNoise:
 
 #: The noise that ``--noise`` turns on: the defaults of :class:`SensorNoise`.
 PRIMESENSE = SensorNoise()
+
+
+def sensor_model(name: str) -> SensorNoise | None:
+    """The sensor model a task or a condition names: None for ``""`` (a noiseless frame),
+    :data:`PRIMESENSE` for ``"primesense"``.
+
+    Raises
+    ------
+    ValueError
+        For any other name.
+    """
+    if not name:
+        return None
+    if name == "primesense":
+        return PRIMESENSE
+    raise ValueError(f"unknown sensor model {name!r} (known: primesense)")
 
 
 # ---------------------------------------------------------------------------------------------
