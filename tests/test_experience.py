@@ -58,9 +58,10 @@ def test_experience_returns_the_frame_a_push_gave_from_that_layout():
     s2, _ = push(s1, None, a.direction, a.distance, start=a.start)
     obs2 = render(s2).without_truth()
     ex = Experience()
+    ex.made(a)  # no frame observed yet: nothing to note
     ex.observe(obs1)
     assert ex.outcome(obs1, a) is None and len(ex) == 0
-    ex.made(obs1, a)
+    ex.made(a)
     assert ex.outcome(obs1, a) is None  # not known until the next frame
     ex.observe(obs2)
     assert len(ex) == 1

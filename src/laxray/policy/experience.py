@@ -56,21 +56,25 @@ class Experience:
     def reset(self) -> None:
         """Forget the episode."""
         self._made: list[tuple[np.ndarray, Action, Observation]] = []
+        self._frame: np.ndarray | None = None  # depth of the frame observed last
         self._pending: tuple[np.ndarray, Action] | None = None
 
     def __len__(self) -> int:
         return len(self._made)
 
     def observe(self, obs: Observation) -> None:
-        """A new frame: the outcome of the push noted last (if any)."""
+        """A new frame: the outcome of the push noted last (if any), and the frame the next
+        push is made from."""
         if self._pending is not None:
             depth, action = self._pending
             self._made.append((depth, action, obs))
             self._pending = None
+        self._frame = np.asarray(obs.depth, np.float32)
 
-    def made(self, obs: Observation, action: Action) -> None:
-        """The push ``action`` is made from the frame ``obs``."""
-        self._pending = (np.asarray(obs.depth, np.float32), action)
+    def made(self, action: Action) -> None:
+        """The push ``action`` is made from the frame observed last (nothing without one)."""
+        if self._frame is not None:
+            self._pending = (self._frame, action)
 
     def outcome(self, obs: Observation, action: Action) -> Observation | None:
         """The frame that followed ``action`` when it was made from the layout ``obs`` shows

@@ -225,7 +225,6 @@ class Reveal(Policy):
         self.experience = bool(experience)
         self.lookahead_risk = bool(lookahead_risk)
         self._experience = Experience()
-        self._frame: Observation | None = None
         self.collisions = collisions
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
@@ -246,7 +245,6 @@ class Reveal(Policy):
         self._alive: np.ndarray | None = None
         self._memory.reset()
         self._experience.reset()
-        self._frame = None
         self._swept: tuple[np.ndarray, tuple[int, ...]] | None = None  # the last push's
         self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
 
@@ -256,7 +254,6 @@ class Reveal(Policy):
         ``experience``)."""
         if self.experience:
             self._experience.observe(obs)
-            self._frame = obs
         if self.background_memory:
             swept, pushed = self._swept or (None, ())
             behind = self._memory.observe(obs, swept, pushed)
@@ -268,8 +265,8 @@ class Reveal(Policy):
         """:meth:`Policy.remember`, and what the push will sweep (for the background memory)
         and the frame it is made from (for the experience)."""
         super().remember(action, views)
-        if self.experience and self._frame is not None:
-            self._experience.made(self._frame, action)
+        if self.experience:
+            self._experience.made(action)
         if self.background_memory:
             self._swept = (swept_boxes(action, {v.label: v for v in views}),
                            (action.label, *action.group))
