@@ -263,3 +263,24 @@ def test_extra_obstacle_points_shorten_a_push():
     short = max(a.distance for a in push_options(obs, extra=(wall, np.array([-2])))
                 if a.label == 1 and a.direction == "right")
     assert free > 0.15 and short < 0.09
+
+
+def test_seen_target_counts_the_seen_target_pixels_of_a_pose_behind_its_surface():
+    from laxray.policy.reveal import _NOWHERE, _visible_shares
+
+    # the whole target in view, 1.7 cm off the pose grid in depth: the grid poses that
+    # survive stand in front of or behind its seen surface
+    scene = make_scene([box(1, 0.15, 0.2), box(2, 0.0, 0.31, sx=0.07, sy=0.07, h=0.07)], 2)
+    obs = render(scene).without_truth()
+    pol = Reveal(seen_target=True)
+    table, poses = pol.surviving(obs)
+    depth = np.ascontiguousarray(obs.depth, np.float32).ravel()
+
+    def shares(seen):
+        return _visible_shares(table.index, table.depth, table.start, poses, depth, 0.005, seen)
+
+    assert len(poses) > 0
+    assert (shares(pol._seen(obs)) >= 0.9).all()  # every surviving pose is seen
+    assert (shares(_NOWHERE) < 0.9).any()  # the depth test alone: those behind are not
+    assert (shares(pol._seen(obs)) >= shares(_NOWHERE)).all()
+    assert len(Reveal()._seen(obs)) == 0  # off by default: the depth test alone

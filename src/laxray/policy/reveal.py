@@ -77,21 +77,27 @@ from .sweeps import _collisions, push_sweep
 
 
 @nb.njit(cache=True)
-def _visible_shares(index, depth, start, poses, predicted, tol):
-    """Share of each pose's pixels whose target surface is no deeper than ``predicted``."""
+def _visible_shares(index, depth, start, poses, predicted, tol, seen):
+    """Share of each pose's pixels whose target surface is no deeper than ``predicted``, or
+    where ``seen`` (flat bool: the frame shows the target there; empty: nowhere) is set."""
     out = np.zeros(poses.shape[0])
+    use = seen.shape[0] > 0
     for k in range(poses.shape[0]):
         i = poses[k]
         a = start[i]
         b = start[i + 1]
         if b <= a:
             continue
-        seen = 0
+        count = 0
         for j in range(a, b):
-            if depth[j] <= predicted[index[j]] + tol:
-                seen += 1
-        out[k] = seen / (b - a)
+            if depth[j] <= predicted[index[j]] + tol or (use and seen[index[j]]):
+                count += 1
+        out[k] = count / (b - a)
     return out
+
+
+#: ``seen`` of :func:`_visible_shares` that marks no pixel.
+_NOWHERE = np.zeros(0, dtype=np.bool_)
 
 
 class Reveal(Policy):
@@ -170,6 +176,12 @@ class Reveal(Policy):
         At the lookahead's last level, value a predicted frame by its best push less that
         push's learned risk (as the root chooses), not by the best push's reveal alone: a push
         is not worth making for a continuation the policy would then decline as too risky.
+    seen_target : bool
+        Count a pose's pixel as seen wherever the frame (or a push's predicted frame) shows the
+        target there, whatever the pose's depth at it: the grid pose nearest the true one may
+        stand a centimetre behind the seen target surface, and its seen pixels then fail the
+        depth test. False: the depth test alone. (The risk model's ``visible_now`` feature
+        keeps the depth test, as it was fitted.)
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -186,7 +198,7 @@ class Reveal(Policy):
                  chain_apart: str = "drop", turn_step: bool = True,
                  background_memory: bool = False, memory_sweep: bool = True,
                  memory_obstacles: bool = False, experience: bool = False,
-                 lookahead_risk: bool = False,
+                 lookahead_risk: bool = False, seen_target: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -224,6 +236,7 @@ class Reveal(Policy):
         self._memory = BackgroundMemory(tol=0.01)
         self.experience = bool(experience)
         self.lookahead_risk = bool(lookahead_risk)
+        self.seen_target = bool(seen_target)
         self._experience = Experience()
         self.collisions = collisions
         self.sweep = sweep
@@ -364,7 +377,7 @@ class Reveal(Policy):
         """``(R, expected share, action, prediction, revealed)`` of one predicted push."""
         shares = _visible_shares(table.index, table.depth, table.start, poses,
                                  np.ascontiguousarray(pred.depth, np.float32).ravel(),
-                                 self.depth_tol)
+                                 self.depth_tol, self._seen(pred))
         revealed = shares >= self.success
         if self.collisions and len(poses):
             # a target standing in the push's way would stop it: not revealed so
@@ -373,6 +386,12 @@ class Reveal(Policy):
             revealed &= ~hit
         r = float(revealed.mean()) if len(poses) else 0.0
         return r, float(shares.mean()) if len(poses) else 0.0, a, pred, revealed
+
+    def _seen(self, obs: Observation) -> np.ndarray:
+        """Pixels where ``obs`` shows the target, flat (with ``seen_target``; else none)."""
+        if not self.seen_target or obs.target_mask is None:
+            return _NOWHERE
+        return np.ascontiguousarray(obs.target_mask, dtype=np.bool_).ravel()
 
     def _value(self, obs: Observation, table: PoseTable, poses: np.ndarray, depth: int,
                background: np.ndarray | None = None) -> float:
@@ -438,7 +457,8 @@ class Reveal(Policy):
         if len(poses):
             visible_now = float(_visible_shares(
                 table.index, table.depth, table.start, poses,
-                np.ascontiguousarray(obs.depth, np.float32).ravel(), self.depth_tol).mean())
+                np.ascontiguousarray(obs.depth, np.float32).ravel(), self.depth_tol,
+                _NOWHERE).mean())
         return push_features(obs, table, poses, views, ranked, visible_now,
                              top=self.risk_top if top is None else top)
 
