@@ -37,6 +37,7 @@ from speed_search import machine
 from laxray import generate_scene, render
 from laxray.perception.fill import fill_missing
 from laxray.perception.segment import detect_target, segment_depth, segmentation_iou
+from laxray.render import background
 from laxray.robot.sensor import PRIMESENSE
 
 CONDITIONS = ("default camera", "jittered camera", "jittered + noise", "2 % dropped",
@@ -99,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
             depth_n, rgb_n = PRIMESENSE.apply(jit.depth, jit.rgb, sensor_rng, jit.camera)
             depth_s = depth_n
             if not args.no_fill:
-                depth_s, done = fill_missing(depth_n, rgb_n)
+                depth_s, done = fill_missing(depth_n, rgb_n,
+                                             shelf_depth=background(jit.camera, jit.shelf)[0])
                 n_missing += int((~np.isfinite(depth_n)).sum())
                 n_filled += int(done.sum())
                 rel = (depth_s[done] - jit.depth[done]) / jit.depth[done]

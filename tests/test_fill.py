@@ -83,6 +83,36 @@ def test_a_step_between_one_colour_takes_the_nearer_end() -> None:
     np.testing.assert_allclose(out[:, 26:30], 0.5)   # never behind a surface that may be there
 
 
+def test_a_receding_bare_shelf_takes_the_shelfs_own_depth() -> None:
+    # a side wall seen at a grazing angle: one colour, depth rising steeply along the row
+    u = np.arange(60)
+    wall = np.tile(1.0 / (1.6 - 0.015 * u), (10, 1))    # 0.63 m to 1.4 m: a plane
+    rgb = np.empty((10, 60, 3), dtype=np.uint8)
+    rgb[:] = WOOD
+    seen = wall.copy()
+    seen[:, 15:45] = np.nan           # most of it dropped out
+    out, done = fill_missing(seen, rgb)
+    assert done[:, 15:45].all()
+    assert (out[:, 15:45] < 0.8 * wall[:, 15:45]).any()  # the nearer end: far too near
+    out, done = fill_missing(seen, rgb, shelf_depth=wall)
+    assert done[:, 15:45].all()
+    np.testing.assert_allclose(out, wall)
+    # a body of the shelf's colour in front of it: the nearer end still wins where it is not
+    # the shelf, so the fill is never behind a surface that may be there
+    depth, rgb = _frame()
+    rgb[:] = WOOD
+    seen = depth.copy()
+    seen[:, 26:30] = np.nan
+    shelf = np.full(depth.shape, 1.0)
+    out, _ = fill_missing(seen, rgb, shelf_depth=shelf)
+    np.testing.assert_allclose(out[:, 26:30], 0.5)
+    seen[:, 40:44] = np.nan           # a gap inside the body: both ends the body's, kept
+    out, _ = fill_missing(seen, rgb, shelf_depth=shelf)
+    np.testing.assert_allclose(out[:, 40:44], 0.5)
+    with pytest.raises(ValueError, match="shelf depth"):
+        fill_missing(seen, rgb, shelf_depth=shelf[:10])
+
+
 def test_a_frame_without_missing_readings_is_unchanged() -> None:
     depth, rgb = _frame()
     out, done = fill_missing(depth, rgb)
@@ -109,6 +139,10 @@ def test_robot_view_fills_most_of_a_noisy_frame_where_the_camera_sees() -> None:
     body = filled & (obs.segmentation > 0)
     behind = (view.depth[body] - obs.depth[body]) / obs.depth[body] > 0.02
     assert behind.mean() <= 0.02
+    # the bare shelf (side walls at grazing angles too) takes its own depth
+    shelf = filled & (obs.segmentation == 0)
+    rel = np.abs(view.depth[shelf] - obs.depth[shelf]) / obs.depth[shelf]
+    assert (rel <= 0.02).mean() >= 0.95
     unfilled = robot_view(noisy, PRIMESENSE.effective_sigma, fill=False)
     assert np.isnan(unfilled.depth[missing]).all()
 

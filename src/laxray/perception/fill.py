@@ -63,8 +63,10 @@ def _match(pr, pg, pb, pn, sr, sg, sb, sn, colour_tol, rgb_noise):
 
 @nb.njit(cache=True)
 def _fill_lines(depth, rgb, valid, out, done, vertical, max_gap, colour_tol, rgb_noise,
-                jump_rel):
-    """One pass over every row (or column, ``vertical``): fill ``out`` and mark ``done``."""
+                jump_rel, shelf):
+    """One pass over every row (or column, ``vertical``): fill ``out`` and mark ``done``.
+    ``shelf``: the bare shelf's depth per pixel (an empty array: not known)."""
+    use_shelf = shelf.shape[0] > 0
     height, width = valid.shape
     lines = width if vertical else height
     length = height if vertical else width
@@ -94,14 +96,18 @@ def _fill_lines(depth, rgb, valid, out, done, vertical, max_gap, colour_tol, rgb
             zh = 0.0
             lr = lg = lb = hr = hg = hb = 0.0
             ln = hn = 0
+            sl = False  # the end shows the bare shelf (its depth is the shelf's there)
+            sh = False
             if has_lo:
                 y, x = (lo, v) if vertical else (v, lo)
                 zl = depth[y, x]
                 lr, lg, lb, ln = _side(rgb, valid, v, lo - 2, lo + 1, vertical)
+                sl = use_shelf and abs(zl - shelf[y, x]) <= jump_rel * shelf[y, x]
             if has_hi:
                 y, x = (hi, v) if vertical else (v, hi)
                 zh = depth[y, x]
                 hr, hg, hb, hn = _side(rgb, valid, v, hi, hi + 3, vertical)
+                sh = use_shelf and abs(zh - shelf[y, x]) <= jump_rel * shelf[y, x]
             for c in range(a, b):
                 pr = 0.0
                 pg = 0.0
@@ -116,7 +122,10 @@ def _fill_lines(depth, rgb, valid, out, done, vertical, max_gap, colour_tol, rgb
                         pn += 1
                 ml = has_lo and _match(pr, pg, pb, pn, lr, lg, lb, ln, colour_tol, rgb_noise)
                 mh = has_hi and _match(pr, pg, pb, pn, hr, hg, hb, hn, colour_tol, rgb_noise)
-                if ml and mh:
+                y, x = (c, v) if vertical else (v, c)
+                if (ml and sl and (sh or not mh)) or (mh and sh and not ml):
+                    z = shelf[y, x]  # the pixel continues the bare shelf: the shelf's depth
+                elif ml and mh:
                     if abs(zl - zh) <= jump_rel * min(zl, zh):
                         t = (c - lo) / (hi - lo)
                         z = 1.0 / ((1.0 - t) / zl + t / zh)
@@ -128,14 +137,14 @@ def _fill_lines(depth, rgb, valid, out, done, vertical, max_gap, colour_tol, rgb
                     z = zh
                 else:
                     continue
-                y, x = (c, v) if vertical else (v, c)
                 out[y, x] = z
                 done[y, x] = True
 
 
 def fill_missing(depth: np.ndarray, rgb: np.ndarray, *, max_gap: int = 32,
                  colour_tol: float = 0.03, rgb_noise: float = 2.0,
-                 jump_rel: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+                 jump_rel: float = 0.02, shelf_depth: np.ndarray | None = None,
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Fill missing depth readings from the neighbour whose colour they continue.
 
     Parameters
@@ -155,7 +164,14 @@ def fill_missing(depth: np.ndarray, rgb: np.ndarray, *, max_gap: int = 32,
         Colour noise per channel, levels of 0-255.
     jump_rel : float, default 0.02
         Relative difference of the two ends' depths up to which a run between two matching
-        ends is taken for one surface (interpolated); above it, the nearer end's depth.
+        ends is taken for one surface (interpolated); above it, the nearer end's depth. Also
+        how near the bare shelf's depth an end must read to show the shelf (``shelf_depth``).
+    shelf_depth : numpy.ndarray, optional
+        ``(h, w)`` depth of the empty shelf (:func:`laxray.render.background`), known from the
+        camera and the shelf. A pixel whose colour continues an end that shows the bare shelf
+        (and not another end that does not) takes the shelf's own depth at that pixel: a side
+        wall seen at a grazing angle loses most of its readings, and neither end's depth is
+        its depth across the gap (the wall recedes).
 
     Returns
     -------
@@ -183,7 +199,12 @@ def fill_missing(depth: np.ndarray, rgb: np.ndarray, *, max_gap: int = 32,
     if valid.all() or not valid.any():
         return out, done
     colour = np.ascontiguousarray(c, dtype=np.float64)
-    args = (int(max_gap), float(colour_tol), float(rgb_noise), float(jump_rel))
+    shelf = np.zeros((0, 0))
+    if shelf_depth is not None:
+        shelf = np.ascontiguousarray(shelf_depth, dtype=np.float64)
+        if shelf.shape != d.shape:
+            raise ValueError(f"shelf depth {shelf.shape} does not match the depth {d.shape}")
+    args = (int(max_gap), float(colour_tol), float(rgb_noise), float(jump_rel), shelf)
     _fill_lines(out, colour, valid, out, done, False, *args)
     _fill_lines(out, colour, valid | done, out, done, True, *args)
     return out, done

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..camera import Camera
 from ..observation import Observation
+from ..render import background
 from ..scene import Shelf
 from .fill import fill_missing
 from .segment import DEFAULT_TARGET_HUE, detect_target, segment_depth
@@ -134,7 +135,8 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
     fill : bool, default True
         Fill missing readings from the neighbour whose colour they continue
         (:func:`~laxray.perception.fill.fill_missing`: a projector shadow takes the farther
-        surface's depth, a body's dropped edge pixels the body's) before segmenting; the
+        surface's depth, a body's dropped edge pixels the body's, the bare shelf's its own
+        depth there, known from the camera and the shelf) before segmenting; the
         Observation's depth is then the filled one. A frame without missing readings is
         unchanged.
 
@@ -157,7 +159,7 @@ def frame_observation(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf:
                          f"{(camera.height, camera.width, 3)} for the camera")
     real = d
     if fill and d.ndim == 2 and d.shape == c.shape[:2]:
-        filled, done = fill_missing(d, c)
+        filled, done = fill_missing(d, c, shelf_depth=background(camera, shelf)[0])
         if done.any():
             d = filled
     seg = drop_specks(segment_depth(d, camera, shelf, noise=noise, rgb=c), real)  # checks depth
