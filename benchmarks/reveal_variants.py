@@ -12,7 +12,11 @@ searches in which the world moved the target by 1 cm or more. Run from the repos
 generator options and, for ``primesense`` and ``hard``, its sensor model; not ``mujoco``, which
 is ``--world mujoco``). Each ``--variant`` is a JSON object of
 :class:`laxray.policy.reveal.Reveal` keyword arguments (``{}``: the defaults); a ``"policy"``
-key names another policy built the same way (e.g. ``{"policy": "foresight", "samples": 16}``).
+key names another policy built the same way (e.g. ``{"policy": "foresight", "samples": 16}``),
+and a ``"sensor"`` key changes fields of the condition's sensor model
+(:class:`laxray.robot.sensor.SensorNoise`) for that variant, to see which part of the sensor a
+policy's failures come from (e.g. ``{"sensor": {"edge_dropout": 0}}``; only with a condition
+that has one, ``primesense`` or ``hard``).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import json
 import shlex
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 from speed_search import machine
@@ -42,6 +47,12 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
     name = kwargs.pop("policy", "reveal")
     cond = get_condition(condition)
     noise = sensor_model(cond.noise)
+    sensor = kwargs.pop("sensor", None)
+    if sensor:
+        if noise is None:
+            raise SystemExit(f"reveal_variants: condition {condition} has no sensor model to "
+                             "change ('sensor' needs primesense or hard)")
+        noise = replace(noise, **sensor)
     found, big, pushes, moved = [], [], [], []
     t0 = time.perf_counter()
     for seed in seeds:
