@@ -284,3 +284,27 @@ def test_seen_target_counts_the_seen_target_pixels_of_a_pose_behind_its_surface(
     assert (shares(_NOWHERE) < 0.9).any()  # the depth test alone: those behind are not
     assert (shares(pol._seen(obs)) >= shares(_NOWHERE)).all()
     assert len(Reveal()._seen(obs)) == 0  # off by default: the depth test alone
+
+
+def test_blade_pad_keeps_the_blade_off_a_round_bodys_hidden_side():
+    from conftest import cyl
+
+    # a wide cylinder 1.8 cm from the right wall: the blade fits beside its seen side, which
+    # lies a little inside the true one (the widest point is behind the silhouette)
+    scene = make_scene([cyl(1, 0.222, 0.3, r=0.06, h=0.25), box(2, -0.2, 0.5, h=0.07)], 2)
+    obs = render(scene).without_truth()
+    plain = [a for a in push_options(obs) if a.label == 1 and a.direction == "left"]
+    assert plain
+    assert plain[0].start[0] - 0.005 - 0.005 < 0.222 + 0.06  # planned beside the seen side
+    padded = [a for a in push_options(obs, blade_pad=0.008)
+              if a.label == 1 and a.direction == "left"]
+    assert not padded  # the padded blade does not fit beside the wall: not offered
+    # elsewhere the pad moves the blade out and plans the push longer by as much
+    free = {(a.label, a.direction, round(abs(a.body_shift), 6)): a for a in push_options(obs)}
+    pad = {(a.label, a.direction, round(abs(a.body_shift), 6)): a
+           for a in push_options(obs, blade_pad=0.004)}
+    common = free.keys() & pad.keys()
+    assert common
+    for k in common:
+        assert abs(pad[k].start[0] - free[k].start[0]) == pytest.approx(0.004)
+        assert pad[k].distance == pytest.approx(free[k].distance + 0.004)

@@ -67,7 +67,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  fractions: tuple[float, ...] = (1.0, 0.5), sweep: bool = False,
                  plate: bool = False, hold: float | None = None, apart: str = "drop",
                  wall_margin: float = 0.0,
-                 extra: tuple[np.ndarray, np.ndarray] | None = None) -> list[Action]:
+                 extra: tuple[np.ndarray, np.ndarray] | None = None,
+                 blade_pad: float = 0.0) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -117,6 +118,12 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         negative number for a body not seen now): remembered surfaces
         (:class:`~laxray.policy.memory.BackgroundMemory`) that stop pushes and blades as seen
         points do.
+    blade_pad : float
+        Metres the blade keeps from the pushed body's seen side beyond ``clearance`` (the
+        push is planned that much longer, so the bodies move as far): a body's true side
+        can stand past its seen one (a round body's widest point lies behind its silhouette;
+        missing or quantised readings shrink it by a pixel), and a blade going in there meets
+        the body itself. Where the padded blade no longer fits before the wall, no push.
 
     Returns
     -------
@@ -139,7 +146,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     out: list[Action] = []
     for v in views:
         for direction in DIRECTIONS:
-            xs = v.x_min - clearance - t2 if direction == "right" else v.x_max + clearance + t2
+            off = clearance + t2 + blade_pad
+            xs = v.x_min - off if direction == "right" else v.x_max + off
             if not (-hw + t2 <= xs <= hw - t2):
                 continue
             # the blade's way in: the deepest insertion whose lane from the front is clear
@@ -195,13 +203,13 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 seen.add(key)
                 # planned as if every body of the group moved by d (the first one moves the
                 # closed gaps further: a centimetre or two, within the prediction's slack)
+                travel = float(d + clearance + closing + blade_pad)
                 if cut is None:
-                    out.append(Action(v.label, direction, float(d + clearance + closing),
-                                      (float(xs), float(y_tip)), clearance + closing,
-                                      tuple(group[1:])))
+                    out.append(Action(v.label, direction, travel, (float(xs), float(y_tip)),
+                                      clearance + closing + blade_pad, tuple(group[1:])))
                 else:  # the same blade travel, the bodies from the cut on left where they are
-                    out.append(Action(v.label, direction, float(d + clearance + closing),
-                                      (float(xs), float(y_tip)), clearance + cut_closing,
+                    out.append(Action(v.label, direction, travel, (float(xs), float(y_tip)),
+                                      clearance + cut_closing + blade_pad,
                                       tuple(group[1:cut])))
     return out
 

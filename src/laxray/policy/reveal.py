@@ -182,6 +182,9 @@ class Reveal(Policy):
         stand a centimetre behind the seen target surface, and its seen pixels then fail the
         depth test. False: the depth test alone. (The risk model's ``visible_now`` feature
         keeps the depth test, as it was fitted.)
+    blade_pad : float
+        Passed to :func:`~laxray.policy.options.push_options`: metres the blade keeps from the
+        pushed body's seen side beyond the clearance.
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -199,6 +202,7 @@ class Reveal(Policy):
                  background_memory: bool = False, memory_sweep: bool = True,
                  memory_obstacles: bool = False, experience: bool = False,
                  lookahead_risk: bool = False, seen_target: bool = False,
+                 blade_pad: float = 0.0,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -237,6 +241,7 @@ class Reveal(Policy):
         self.experience = bool(experience)
         self.lookahead_risk = bool(lookahead_risk)
         self.seen_target = bool(seen_target)
+        self.blade_pad = float(blade_pad)
         self._experience = Experience()
         self.collisions = collisions
         self.sweep = sweep
@@ -296,7 +301,7 @@ class Reveal(Policy):
                             fractions=self.fractions, insertions=self.insertions,
                             sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate,
                             hold=self.chain_hold, apart=self.chain_apart,
-                            extra=self._remembered_points(obs, views))
+                            extra=self._remembered_points(obs, views), blade_pad=self.blade_pad)
 
     def _remembered_points(self, obs: Observation, views: list[BodyView],
                            ) -> tuple[np.ndarray, np.ndarray] | None:
