@@ -29,7 +29,6 @@ from speed_search import machine
 
 from laxray.bench import scene_seed
 from laxray.bench.conditions import get_condition
-from laxray.policy.dar import covers_target
 from laxray.policy.reveal import Reveal
 from laxray.render import render
 from laxray.search import search
@@ -60,29 +59,16 @@ class TruthReveal(Reveal):
         self._current, _ = push(self._current, None, action.direction, action.distance,
                                 start=tuple(action.start))
 
-    def _scored(self, obs, table, poses, actions, views, fallback=False, background=None,
-                outcomes=False):
+    def predicted(self, obs, a, by_label, background=None, outcomes=False):
         scene = self._truth.get(id(obs))
         if scene is None:  # deeper in the lookahead: REVEAL's own prediction
-            return super()._scored(obs, table, poses, actions, views, fallback, background,
-                                   outcomes)
-        by_label = {v.label: v for v in views}
-        out, covering = [], []
-        for a in actions:
-            after, _ = push(scene, None, a.direction, a.distance, start=tuple(a.start))
-            pred = render(after).without_truth()
-            if not self.root_only:
-                self._truth[id(pred)] = after
-                self._frames.append(pred)
-            if covers_target(obs, pred):
-                if fallback:
-                    covering.append((a, pred))
-                continue
-            out.append(self._score(obs, table, poses, a, pred, by_label))
-        if not out:
-            out = [self._score(obs, table, poses, a, pred, by_label) for a, pred in covering]
-        out.sort(key=lambda s: (-s[0], -s[1], -s[2].distance, s[2].label, s[2].direction))
-        return out
+            return super().predicted(obs, a, by_label, background, outcomes)
+        after, _ = push(scene, None, a.direction, a.distance, start=tuple(a.start))
+        pred = render(after).without_truth()
+        if not self.root_only:
+            self._truth[id(pred)] = after
+            self._frames.append(pred)
+        return pred
 
 
 def main(argv: list[str] | None = None) -> int:

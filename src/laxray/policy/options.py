@@ -146,8 +146,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     out: list[Action] = []
     for v in views:
         for direction in DIRECTIONS:
-            off = clearance + t2 + blade_pad
-            xs = v.x_min - off if direction == "right" else v.x_max + off
+            xs = (v.x_min - clearance - t2 - blade_pad if direction == "right"
+                  else v.x_max + clearance + t2 + blade_pad)
             if not (-hw + t2 <= xs <= hw - t2):
                 continue
             # the blade's way in: the deepest insertion whose lane from the front is clear

@@ -360,12 +360,7 @@ class Reveal(Policy):
         by_label = {v.label: v for v in views}
         out, covering = [], []
         for a in actions:
-            pred = self._experience.outcome(obs, a) if outcomes else None
-            if pred is None:
-                bg = background
-                if bg is not None and self.memory_sweep:  # what the push runs into goes along
-                    bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
-                pred = predict(obs, a, by_label[a.label], background=bg)
+            pred = self.predicted(obs, a, by_label, background, outcomes)
             if covers_target(obs, pred):
                 if fallback:
                     covering.append((a, pred))
@@ -375,6 +370,20 @@ class Reveal(Policy):
             out = [self._score(obs, table, poses, a, pred, by_label) for a, pred in covering]
         out.sort(key=lambda s: (-s[0], -s[1], -s[2].distance, s[2].label, s[2].direction))
         return out
+
+    def predicted(self, obs: Observation, a: Action, by_label: dict[int, BodyView],
+                  background: np.ndarray | None = None, outcomes: bool = False) -> Observation:
+        """The frame expected after push ``a`` from ``obs``: the one that followed the same
+        push from the same layout (``outcomes``, with ``experience``), else
+        :func:`~laxray.policy.actions.predict` with the remembered ``background`` (less what
+        the push sweeps, with ``memory_sweep``) or the empty shelf behind the moved bodies."""
+        pred = self._experience.outcome(obs, a) if outcomes else None
+        if pred is None:
+            bg = background
+            if bg is not None and self.memory_sweep:  # what the push runs into goes along
+                bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
+            pred = predict(obs, a, by_label[a.label], background=bg)
+        return pred
 
     def _score(self, obs: Observation, table: PoseTable, poses: np.ndarray, a: Action,
                pred: Observation, by_label: dict[int, BodyView],
