@@ -308,3 +308,15 @@ def test_blade_pad_keeps_the_blade_off_a_round_bodys_hidden_side():
     for k in common:
         assert abs(pad[k].start[0] - free[k].start[0]) == pytest.approx(0.004)
         assert pad[k].distance == pytest.approx(free[k].distance + 0.004)
+    # so does the push that packs a row against the wall (sweep)
+    scene = generate_scene(8, 5)
+    obs = render(scene).without_truth()
+    rows = {(a.label, a.direction): a for a in push_options(obs, sweep=True) if a.shifts}
+    padded = {(a.label, a.direction): a
+              for a in push_options(obs, sweep=True, blade_pad=0.004) if a.shifts}
+    both = rows.keys() & padded.keys()
+    assert both
+    for k in both:
+        assert padded[k].shifts == rows[k].shifts
+        assert padded[k].distance == pytest.approx(rows[k].distance + 0.004)
+        assert padded[k].approach == pytest.approx(rows[k].approach + 0.004)

@@ -162,7 +162,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 continue
             if sweep:
                 a = _sweep(v, direction, xs, y_tip, pts, owner, by_label, hw, clearance,
-                           min_distance, blade.thickness + 2 * clearance)
+                           min_distance, blade.thickness + 2 * clearance, blade_pad)
                 if a is not None:
                     out.append(a)
             group = [v.label]
@@ -228,8 +228,10 @@ def _plate_room(pts: np.ndarray, owner: np.ndarray, group: set[int], direction: 
 
 def _sweep(v: BodyView, direction: str, xs: float, y_tip: float, pts: np.ndarray,
            owner: np.ndarray, by_label: dict[int, BodyView], hw: float, clearance: float,
-           min_distance: float, margin: float) -> Action | None:
-    """The push of ``v`` that packs the row ahead of it against the wall (or the target)."""
+           min_distance: float, margin: float, pad: float = 0.0) -> Action | None:
+    """The push of ``v`` that packs the row ahead of it against the wall (or the target);
+    ``pad``: the blade's ``blade_pad`` (it starts that much further out and travels as much
+    further)."""
     chain = [v]
     gaps: list[float] = []
     last = v
@@ -251,5 +253,6 @@ def _sweep(v: BodyView, direction: str, xs: float, y_tip: float, pts: np.ndarray
     moves = [sum(gaps[k:]) + final for k in range(len(chain))]
     if moves[0] < min_distance:
         return None
-    return Action(v.label, direction, float(moves[0] + clearance), (float(xs), float(y_tip)),
-                  clearance, tuple(b.label for b in chain[1:]), tuple(float(m) for m in moves))
+    return Action(v.label, direction, float(moves[0] + clearance + pad),
+                  (float(xs), float(y_tip)), clearance + pad, tuple(b.label for b in chain[1:]),
+                  tuple(float(m) for m in moves))
