@@ -100,3 +100,59 @@ def test_reveal_expects_nothing_more_from_a_push_that_showed_a_hidden_body():
     # although most of their pixels are in view)
     guessed, known = reveal_of_the_push(False), reveal_of_the_push(True)
     assert guessed > 0.3 and known < 0.1
+
+
+def test_break_loops_drops_a_push_repeated_with_the_same_poses_from_the_same_layout():
+    s1 = hidden_row()
+    obs1 = render(s1).without_truth()
+    pol = Reveal(break_loops=True)
+    pol.reset(ExactPerception())
+    views, actions = pol.feasible(obs1)
+    pol.surviving(obs1)
+    assert pol.unlooped(obs1, actions) == actions  # nothing made yet
+    a = right_push(obs1, reveal=True)
+    pol.remember(a, views)
+    # back at the same layout with the same poses: every push moving box 1 (with the same
+    # bodies) to the right is dropped, the rest kept
+    again = render(s1).without_truth()
+    pol.feasible(again)
+    pol.surviving(again)
+    left = pol.unlooped(again, actions)
+    assert left and len(left) < len(actions)
+    assert all(not (p.direction == a.direction and {p.label, *p.group} == {a.label, *a.group})
+               for p in left)
+    assert [p for p in actions if p not in left] and all(
+        p.direction == a.direction for p in actions if p not in left)
+    # a pose ruled out since: a new state, nothing dropped
+    pol._alive[np.flatnonzero(pol._alive)[0]] = False
+    assert pol.unlooped(again, actions) == actions
+    # every push a repeat: all kept (a push is still made)
+    pol.reset(ExactPerception())
+    pol.feasible(obs1)
+    pol.surviving(obs1)
+    only = [p for p in actions if p.direction == a.direction and p.label == a.label
+            and not p.group]
+    pol.unlooped(obs1, only)
+    pol.remember(only[0], views)
+    pol.surviving(obs1)
+    assert pol.unlooped(obs1, only) == only
+    # another layout (box 1 pushed away): nothing dropped
+    s2, _ = push(s1, None, a.direction, a.distance, start=a.start)
+    obs2 = render(s2).without_truth()
+    pol.reset(ExactPerception())
+    pol.feasible(obs1)
+    pol.surviving(obs1)
+    pol.unlooped(obs1, actions)
+    pol.remember(a, views)
+    alive = pol._alive.copy()
+    views2, actions2 = pol.feasible(obs2)
+    pol._alive = alive  # the same poses, another layout
+    assert pol.unlooped(obs2, actions2) == actions2
+    # without the option nothing is ever dropped
+    off = Reveal()
+    off.reset(ExactPerception())
+    off.feasible(obs1)
+    off.surviving(obs1)
+    off.remember(a, views)
+    off.surviving(obs1)
+    assert off.unlooped(obs1, actions) == actions

@@ -142,7 +142,8 @@ class Foresight(Reveal):
                views: list[BodyView]) -> Action | None:
         """REVEAL's best push among its ``top``, less the share of imagined scenes it loses."""
         table, poses = self.surviving(obs)
-        ranked, order, value = self.risk_order(obs, table, poses, actions, views)
+        ranked, order, value = self.risk_order(obs, table, poses, self.unlooped(obs, actions),
+                                               views)
         self._step += 1
         if not ranked:
             return None

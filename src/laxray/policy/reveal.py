@@ -69,7 +69,7 @@ from ..perception.occupancy import ExactOccupancy, PoseTable, pose_table, turn_m
 from .actions import Action, BodyView, _rays, body_views, predict
 from .base import Policy, register
 from .dar import covers_target
-from .experience import Experience
+from .experience import Experience, same_layout
 from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
 from .options import push_options
 from .risk import RiskModel, push_features, shipped_risk_model
@@ -185,11 +185,24 @@ class Reveal(Policy):
     blade_pad : float
         Passed to :func:`~laxray.policy.options.push_options`: metres the blade keeps from the
         pushed body's seen side beyond the clearance.
+    break_loops : bool
+        A push made earlier in the episode is not made again (the same bodies moved the same
+        way) while the surviving poses are still those it was made with, from about the same
+        layout (:func:`~laxray.policy.experience.same_layout` with ``share`` = ``loop_share``),
+        and while another push is left. Such a push ruled out no pose, and neither did any
+        push since: the search decides from the frame and the poses, so back in that state it
+        would make the same push and go round the same loop until its budget is spent
+        (docs/robustness.md, "Loops").
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
         The model (default: the shipped one, loaded when first needed).
     """
+
+    #: With ``break_loops``: the share of pixels (read in both frames) that may differ by more
+    #: than 1 cm for two frames to show about the same layout (a body pushed away and back
+    #: stands a few millimetres from where it stood).
+    loop_share = 0.05
 
     def __init__(self, horizon: int = 2, beam: int = 6, success: float = 0.9,
                  depth_tol: float = 0.005, discount: float = 0.8, chains: bool = True,
@@ -202,7 +215,7 @@ class Reveal(Policy):
                  background_memory: bool = False, memory_sweep: bool = True,
                  memory_obstacles: bool = False, experience: bool = False,
                  lookahead_risk: bool = False, seen_target: bool = False,
-                 blade_pad: float = 0.0,
+                 blade_pad: float = 0.0, break_loops: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -242,6 +255,7 @@ class Reveal(Policy):
         self.lookahead_risk = bool(lookahead_risk)
         self.seen_target = bool(seen_target)
         self.blade_pad = float(blade_pad)
+        self.break_loops = bool(break_loops)
         self._experience = Experience()
         self.collisions = collisions
         self.sweep = sweep
@@ -265,6 +279,8 @@ class Reveal(Policy):
         self._experience.reset()
         self._swept: tuple[np.ndarray, tuple[int, ...]] | None = None  # the last push's
         self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
+        self._states: list[tuple[np.ndarray, np.ndarray, Action]] = []  # frame, poses, push
+        self._state: tuple[np.ndarray, np.ndarray] | None = None  # the current decision's
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """:meth:`Policy.feasible`, after taking the frame into the background memory (with
@@ -283,11 +299,29 @@ class Reveal(Policy):
         """:meth:`Policy.remember`, and what the push will sweep (for the background memory)
         and the frame it is made from (for the experience)."""
         super().remember(action, views)
+        if self.break_loops and self._state is not None:
+            self._states.append((*self._state, action))
+            self._state = None
         if self.experience:
             self._experience.made(action)
         if self.background_memory:
             self._swept = (swept_boxes(action, {v.label: v for v in views}),
                            (action.label, *action.group))
+
+    def unlooped(self, obs: Observation, actions: list[Action]) -> list[Action]:
+        """``actions`` less the pushes that repeat one made before from this state (with
+        ``break_loops``): about the layout ``obs`` shows, and the surviving poses
+        :meth:`surviving` found last. All of them when every one does (or without the
+        option)."""
+        if not self.break_loops or self._alive is None:
+            return actions
+        depth = np.asarray(obs.depth, np.float32)
+        alive = self._alive.copy()
+        self._state = (depth, alive)
+        made = {_moved(a) for d, live, a in self._states
+                if np.array_equal(live, alive) and same_layout(depth, d, share=self.loop_share)}
+        left = [a for a in actions if _moved(a) not in made]
+        return left or actions
 
     def behind(self, obs: Observation) -> np.ndarray | None:
         """The background memory behind ``obs`` when it is the current frame (None: none)."""
@@ -504,8 +538,13 @@ class Reveal(Policy):
         """The first push of the plan most likely to reveal the target, less the learned risk
         that it loses the search."""
         table, poses = self.surviving(obs)
-        order = self.order(obs, table, poses, actions, views)
+        order = self.order(obs, table, poses, self.unlooped(obs, actions), views)
         return order[0] if order else None
+
+
+def _moved(a: Action) -> tuple[str, frozenset[int]]:
+    """What a push does, for :meth:`Reveal.unlooped`: its direction and the bodies it moves."""
+    return a.direction, frozenset((a.label, *a.group))
 
 
 def _dilate(alive: np.ndarray, table: PoseTable, steps: int) -> np.ndarray:
