@@ -33,6 +33,10 @@ probability that the target will be at least ``success`` visible.
   ``laxray train-risk``) gives the chance ``P(lost)`` of that from what the observation shows
   of the push. Of the ``risk_top`` pushes of highest ``V``, the one of highest
   ``V - risk P(lost)`` is taken.
+* **Loops.** A push that moves the same bodies the same way as one made earlier in the episode,
+  while the surviving poses are still those it was made with and the layout is about the same,
+  is not made again while another is left (``break_loops``): it ruled out nothing, and the
+  search would go round the same loop until its budget is spent (docs/robustness.md, "Loops").
 
 Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share
 of the surviving poses, then to the longer push. Three further ideas are options, off by
@@ -215,7 +219,7 @@ class Reveal(Policy):
                  background_memory: bool = False, memory_sweep: bool = True,
                  memory_obstacles: bool = False, experience: bool = False,
                  lookahead_risk: bool = False, seen_target: bool = False,
-                 blade_pad: float = 0.0, break_loops: bool = False,
+                 blade_pad: float = 0.0, break_loops: bool = True,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
