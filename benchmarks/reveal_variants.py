@@ -16,13 +16,15 @@ key names another policy built the same way (e.g. ``{"policy": "foresight", "sam
 and a ``"sensor"`` key changes fields of the condition's sensor model
 (:class:`laxray.robot.sensor.SensorNoise`) for that variant, to see which part of the sensor a
 policy's failures come from (e.g. ``{"sensor": {"edge_dropout": 0}}``; only with a condition
-that has one, ``primesense`` or ``hard``).
+that has one, ``primesense`` or ``hard``). ``--workers N`` searches the scenes in N processes:
+the same episodes and figures, in about 1/N of the time.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import shlex
 import sys
 import time
@@ -39,10 +41,26 @@ from laxray.search import search
 from laxray.sim.world import make_world
 
 
+def _episode(job: tuple) -> tuple[bool, int, float]:
+    """One design search: (found, pushes, largest target shift)."""
+    kwargs, name, world, friction, condition, noise, seed, n, i = job
+    cond = get_condition(condition)
+    s = scene_seed(seed, n, i)
+    w = make_world(world, **({"friction": friction} if world == "mujoco" else {}))
+    try:
+        ep = search(cond.scene(n, s), make_policy(name, **kwargs), world=w, world_seed=s,
+                    noise=noise, noise_seed=s)
+    finally:
+        w.close()
+    shift = max([r.physics.get("target_shift", 0.0) for r in ep.records] or [0.0])
+    return bool(ep.success), int(ep.steps), float(shift)
+
+
 def run(variant: dict, world: str, friction: float, seeds: list[int], counts: list[int],
-        scenes: int, condition: str = "paper") -> dict:
+        scenes: int, condition: str = "paper", workers: int = 1) -> dict:
     """Search every design scene with ``Reveal(**variant)`` (or the policy the variant names);
-    the figures of one row."""
+    the figures of one row. ``workers`` > 1 searches the scenes in that many processes (the
+    same episodes)."""
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in variant.items()}
     name = kwargs.pop("policy", "reveal")
     cond = get_condition(condition)
@@ -53,23 +71,18 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
             raise SystemExit(f"reveal_variants: condition {condition} has no sensor model to "
                              "change ('sensor' needs primesense or hard)")
         noise = replace(noise, **sensor)
-    found, big, pushes, moved = [], [], [], []
+    jobs = [(kwargs, name, world, friction, condition, noise, seed, n, i)
+            for seed in seeds for n in counts for i in range(scenes)]
     t0 = time.perf_counter()
-    for seed in seeds:
-        for n in counts:
-            for i in range(scenes):
-                s = scene_seed(seed, n, i)
-                w = make_world(world, **({"friction": friction} if world == "mujoco" else {}))
-                ep = search(cond.scene(n, s), make_policy(name, **kwargs), world=w,
-                            world_seed=s, noise=noise, noise_seed=s)
-                w.close()
-                found.append(ep.success)
-                if n == max(counts):
-                    big.append(ep.success)
-                if ep.success:
-                    pushes.append(ep.steps)
-                shift = max([r.physics.get("target_shift", 0.0) for r in ep.records] or [0.0])
-                moved.append(shift >= 0.01)
+    if workers > 1:
+        with multiprocessing.get_context("spawn").Pool(workers) as pool:
+            out = pool.map(_episode, jobs, chunksize=1)
+    else:
+        out = [_episode(job) for job in jobs]
+    found = [o[0] for o in out]
+    big = [o[0] for o, job in zip(out, jobs, strict=True) if job[7] == max(counts)]
+    pushes = [o[1] for o in out if o[0]]
+    moved = [o[2] >= 0.01 for o in out]
     return {"found": int(np.sum(found)), "of": len(found), "largest": float(np.mean(big)),
             "pushes": float(np.mean(pushes)) if pushes else float("nan"),
             "target_moved": float(np.mean(moved)), "seconds": time.perf_counter() - t0}
@@ -87,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="the scenes (and sensor) of a named condition (default paper)")
     p.add_argument("--variant", action="append", default=None, metavar="JSON",
                    help="Reveal keyword arguments (repeat for several; default: {})")
+    p.add_argument("--workers", type=int, default=1,
+                   help="processes searching the scenes (default 1; the same episodes)")
     args = p.parse_args(argv)
     variants = [json.loads(v) for v in (args.variant or ["{}"])]
     print(f"machine: {machine()}")
@@ -103,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|")
     for v in variants:
         r = run(v, args.world, args.friction, args.seeds, args.counts, args.scenes,
-                args.condition)
+                args.condition, workers=max(1, args.workers))
         print(f"| `{json.dumps(v)}` | {r['found']} of {r['of']} | {r['largest']:.1%} | "
               f"{r['pushes']:.2f} | {r['target_moved']:.1%} | {r['seconds']:.0f} |", flush=True)
     return 0
