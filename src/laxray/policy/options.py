@@ -44,6 +44,33 @@ def _nearest_ahead(pts: np.ndarray, owner: np.ndarray, v: BodyView, direction: s
     return float(v.x_min - pts[k, 0]), int(owner[k])
 
 
+def seen_edge(obs: Observation, v: BodyView, side: str, tol: float = 0.005) -> bool:
+    """Whether the observation shows ``v``'s ``side`` (``"left"``: its smallest x; ``"right"``)
+    as the body's own silhouette: some image row's outermost pixel of the body, within
+    ``tol`` metres of the body's extreme on that side, has beside it (in the image, on that
+    side) the shelf, a farther surface or the background, not a nearer body, a missing
+    reading or the image's edge. False: the body's true side may stand further out."""
+    h, w = obs.depth.shape
+    pix = np.asarray(v.pixels)
+    if len(pix) == 0 or obs.segmentation is None:
+        return False
+    r, c = pix // w, pix % w
+    order = np.lexsort((c if side == "left" else -c, r))
+    rs = r[order]
+    outer = order[np.r_[True, rs[1:] != rs[:-1]]]  # each row's outermost pixel
+    cn = c[outer] + (-1 if side == "left" else 1)
+    ok = (cn >= 0) & (cn < w)
+    nb = r[outer][ok] * w + cn[ok]
+    seg = np.asarray(obs.segmentation).ravel()
+    depth = np.asarray(obs.depth, float).ravel()
+    own = depth[pix[outer][ok]]
+    nd, nl = depth[nb], seg[nb]
+    clear = np.isfinite(nd) & ((nl == 0) | (nl == v.label) | (nd >= own - tol))
+    x = v.points[outer[ok], 0]
+    extreme = x.min() if side == "left" else x.max()
+    return bool((clear & (np.abs(x - extreme) <= tol)).any()) if len(x) else False
+
+
 def chain_offset(pusher: BodyView, pushed: BodyView) -> float:
     """How far off its centre line ``pushed`` is met by ``pusher``, from what is seen of both.
 
@@ -68,7 +95,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  plate: bool = False, hold: float | None = None, apart: str = "drop",
                  wall_margin: float = 0.0,
                  extra: tuple[np.ndarray, np.ndarray] | None = None,
-                 blade_pad: float = 0.0) -> list[Action]:
+                 blade_pad: float = 0.0, edge_margin: float = 0.0) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -124,6 +151,10 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         can stand past its seen one (a round body's widest point lies behind its silhouette;
         missing or quantised readings shrink it by a pixel), and a blade going in there meets
         the body itself. Where the padded blade no longer fits before the wall, no push.
+    edge_margin : float
+        Further room, metres, left before the wall when the side of the body that goes
+        towards it is not seen as its silhouette (:func:`seen_edge`: a nearer body, a missing
+        reading or the image's edge beside it), where its true side may stand further out.
 
     Returns
     -------
@@ -183,7 +214,10 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                     closing += max(gap, 0.0)
                     last = by_label[who]
                     continue
-                room = min(gap, wall - wall_margin) - clearance
+                margin = wall_margin
+                if edge_margin > 0 and not seen_edge(obs, last, direction):
+                    margin = wall_margin + edge_margin
+                room = min(gap, wall - margin) - clearance
                 if who > 0 and gap < wall and gap < touch:
                     room = -math.inf  # a longer row than max_group: not planned
                 break
