@@ -39,3 +39,26 @@ def test_edge_margin_shortens_only_a_push_towards_a_wall_past_an_unseen_side():
     assert abs(longest(0.01, 1, "left") - (longest(0.0, 1, "left") - 0.01)) < 1e-9
     # a push away from the walls, past the front box's seen side: unchanged
     assert 0 < longest(0.01, 2, "right") == longest(0.0, 2, "right")
+
+
+def test_edge_pad_moves_the_blade_out_only_beside_an_unseen_side():
+    from laxray.bench.conditions import get_condition
+
+    pad = 0.004
+    changed = 0
+    for seed in range(6):
+        obs = render(get_condition("held-out-shapes").scene(8, 1000 + seed)).without_truth()
+        views = {v.label: v for v in body_views(obs)}
+        plain = push_options(obs, list(views.values()), max_group=1, fractions=(1.0,))
+        padded = push_options(obs, list(views.values()), max_group=1, fractions=(1.0,),
+                              edge_pad=pad)
+        key = {(a.label, a.direction): a for a in padded}
+        for a in plain:
+            side = "left" if a.direction == "right" else "right"
+            b = key.get((a.label, a.direction))
+            if seen_edge(obs, views[a.label], side):
+                assert b == a  # a seen side: the same push
+            elif b is not None:  # the blade goes in that much further out
+                assert abs(abs(b.start[0] - a.start[0]) - pad) < 1e-9
+                changed += 1
+    assert changed > 0

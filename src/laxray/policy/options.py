@@ -95,7 +95,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  plate: bool = False, hold: float | None = None, apart: str = "drop",
                  wall_margin: float = 0.0,
                  extra: tuple[np.ndarray, np.ndarray] | None = None,
-                 blade_pad: float = 0.0, edge_margin: float = 0.0) -> list[Action]:
+                 blade_pad: float = 0.0, edge_margin: float = 0.0,
+                 edge_pad: float = 0.0) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -155,6 +156,9 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         Further room, metres, left before the wall when the side of the body that goes
         towards it is not seen as its silhouette (:func:`seen_edge`: a nearer body, a missing
         reading or the image's edge beside it), where its true side may stand further out.
+    edge_pad : float
+        Added to ``blade_pad`` for a push whose blade goes in beside a side of the body that is
+        not seen as its silhouette (:func:`seen_edge`).
 
     Returns
     -------
@@ -177,8 +181,11 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     out: list[Action] = []
     for v in views:
         for direction in DIRECTIONS:
-            xs = (v.x_min - clearance - t2 - blade_pad if direction == "right"
-                  else v.x_max + clearance + t2 + blade_pad)
+            pad = blade_pad
+            if edge_pad > 0 and not seen_edge(obs, v, "left" if direction == "right" else "right"):
+                pad = blade_pad + edge_pad
+            xs = (v.x_min - clearance - t2 - pad if direction == "right"
+                  else v.x_max + clearance + t2 + pad)
             if not (-hw + t2 <= xs <= hw - t2):
                 continue
             # the blade's way in: the deepest insertion whose lane from the front is clear
@@ -193,7 +200,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 continue
             if sweep:
                 a = _sweep(v, direction, xs, y_tip, pts, owner, by_label, hw, clearance,
-                           min_distance, blade.thickness + 2 * clearance, blade_pad)
+                           min_distance, blade.thickness + 2 * clearance, pad)
                 if a is not None:
                     out.append(a)
             group = [v.label]
@@ -237,13 +244,13 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 seen.add(key)
                 # planned as if every body of the group moved by d (the first one moves the
                 # closed gaps further: a centimetre or two, within the prediction's slack)
-                travel = float(d + clearance + closing + blade_pad)
+                travel = float(d + clearance + closing + pad)
                 if cut is None:
                     out.append(Action(v.label, direction, travel, (float(xs), float(y_tip)),
-                                      clearance + closing + blade_pad, tuple(group[1:])))
+                                      clearance + closing + pad, tuple(group[1:])))
                 else:  # the same blade travel, the bodies from the cut on left where they are
                     out.append(Action(v.label, direction, travel, (float(xs), float(y_tip)),
-                                      clearance + cut_closing + blade_pad,
+                                      clearance + cut_closing + pad,
                                       tuple(group[1:cut])))
     return out
 

@@ -192,6 +192,9 @@ class Reveal(Policy):
     edge_margin : float
         Passed to :func:`~laxray.policy.options.push_options`: further room left before the
         wall where the side of a body pushed towards it is not seen as its silhouette.
+    edge_pad : float
+        Passed to :func:`~laxray.policy.options.push_options`: added to ``blade_pad`` where the
+        blade goes in beside a side of the body that is not seen as its silhouette.
     break_loops : bool
         A push made earlier in the episode is not made again (the same bodies moved the same
         way) while the surviving poses are still those it was made with, from about the same
@@ -223,7 +226,7 @@ class Reveal(Policy):
                  memory_obstacles: bool = False, experience: bool = False,
                  lookahead_risk: bool = False, seen_target: bool = False,
                  blade_pad: float = 0.0, break_loops: bool = True,
-                 edge_margin: float = 0.0,
+                 edge_margin: float = 0.0, edge_pad: float = 0.0,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -265,6 +268,7 @@ class Reveal(Policy):
         self.blade_pad = float(blade_pad)
         self.break_loops = bool(break_loops)
         self.edge_margin = float(edge_margin)
+        self.edge_pad = float(edge_pad)
         self._experience = Experience()
         self.collisions = collisions
         self.sweep = sweep
@@ -345,7 +349,7 @@ class Reveal(Policy):
                             sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate,
                             hold=self.chain_hold, apart=self.chain_apart,
                             extra=self._remembered_points(obs, views), blade_pad=self.blade_pad,
-                            edge_margin=self.edge_margin)
+                            edge_margin=self.edge_margin, edge_pad=self.edge_pad)
 
     def _remembered_points(self, obs: Observation, views: list[BodyView],
                            ) -> tuple[np.ndarray, np.ndarray] | None:
