@@ -111,7 +111,7 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
     """
     condition, seed, count, index = job
     scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
-    policy = Reveal(risk=0.0, break_loops=False)  # the searches the shipped model was fitted on
+    policy = Reveal(risk=0.0)
     policy.reset(ExactPerception())
     rows, lost = [], []
     for _ in range(spec.max_steps):
