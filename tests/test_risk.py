@@ -87,6 +87,37 @@ def test_fit_ranks_a_learnable_label():
     assert np.abs(np.delete(m.coef, [i6, i7])).max() < 0.3
 
 
+def test_a_hidden_layer_learns_what_a_line_cannot():
+    rng = np.random.default_rng(1)
+    x = rng.normal(size=(3000, N))
+    i, j = FEATURES.index("hit_guess"), FEATURES.index("wall_gap")
+    # lost when both hints are large, or both small: no single weight per feature ranks that
+    logit = 3.0 * x[:, i] * x[:, j] - 2.0
+    y = rng.random(3000) < 1 / (1 + np.exp(-logit))
+    line = fit_risk(x, y)
+    net = fit_risk(x, y, hidden=8, l2=1.0)
+    assert net.hidden.shape == (8, N + 1) and net.coef.shape == (8,)
+    assert auc(y, line.predict(x)) < 0.6 < 0.8 < auc(y, net.predict(x))
+    again = fit_risk(x, y, hidden=8, l2=1.0)
+    assert np.array_equal(again.predict(x), net.predict(x))  # seeded: the same fit
+
+
+def test_a_network_round_trips_through_json(tmp_path: Path):
+    rng = np.random.default_rng(2)
+    m = RiskModel(rng.normal(size=N), rng.uniform(0.5, 2, N), rng.normal(size=4), 0.3,
+                  hidden=rng.normal(size=(4, N + 1)))
+    back = RiskModel.load(m.save(tmp_path / "net.json"))
+    x = rng.normal(size=(5, N))
+    assert np.array_equal(back.hidden, m.hidden) and np.array_equal(back.predict(x),
+                                                                    m.predict(x))
+    with pytest.raises(ValueError, match="hidden weights must be"):
+        RiskModel(np.zeros(N), np.ones(N), np.zeros(4), 0.0, hidden=np.zeros((4, N)))
+    with pytest.raises(ValueError, match="coef must hold 4"):
+        RiskModel(np.zeros(N), np.ones(N), np.zeros(N), 0.0, hidden=np.zeros((4, N + 1)))
+    with pytest.raises(ValueError, match="hidden units must be >= 0"):
+        fit_risk(rng.normal(size=(10, N)), np.r_[np.zeros(5), np.ones(5)], hidden=-1)
+
+
 def test_fit_refuses_bad_data():
     x = np.zeros((10, N))
     with pytest.raises(ValueError, match="both lost and not-lost"):
@@ -236,6 +267,7 @@ def test_train_risk_command_writes_a_usable_model(tmp_path: Path, capsys):
     (["--out", "{tmp}/no/such/risk.json"], "does not exist"),
     (["--scenes", "0"], "positive integer"),
     (["--l2", "-1"], "--l2 must be"),
+    (["--hidden", "-2"], "--hidden must be"),
     (["--conditions", "cube"], "unknown condition 'cube'"),
     (["--conditions", "primesense"], "noiseless FOSS"),
 ])

@@ -22,7 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Search FOSS scenes with reveal (ranking by value alone); at every step "
                     "try its TOP best pushes in the simulator and label each lost when the "
                     "oracle, which sees the scene, then finds no way to reveal the target "
-                    "within DEPTH pushes. Fits a logistic regression from what the robot sees "
+                    "within DEPTH pushes. Fits a logistic regression (or, with --hidden, a "
+                    "network of one hidden layer) from what the robot sees "
                     "of each push to that label, prints its leave-one-seed-out AUC and writes "
                     "it as JSON, for reveal's risk_model argument. The "
                     "defaults make the shipped model.")
@@ -45,6 +46,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--depth", type=positive_int_arg, default=d.depth, metavar="N",
                    help="the oracle's longest sequence (default %(default)s)")
     p.add_argument("--l2", type=float, default=1.0, help="weight penalty (default 1)")
+    p.add_argument("--hidden", type=int, default=0, metavar="N",
+                   help="hidden tanh units: fit a network of one hidden layer instead of a "
+                        "logistic regression (default 0: the regression, as shipped)")
     p.add_argument("--workers", type=positive_int_arg, default=None, metavar="N",
                    help="worker processes (default: all cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -65,6 +69,8 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
         raise CLIError(f"--out {out}: folder {out.parent} does not exist")
     if not (math.isfinite(args.l2) and args.l2 >= 0):
         raise CLIError(f"--l2 must be a number >= 0, got {args.l2}")
+    if args.hidden < 0:
+        raise CLIError(f"--hidden must be 0 or more units, got {args.hidden}")
     try:
         spec = RiskSpec(tuple(args.seeds), tuple(args.counts), args.scenes, args.top,
                         args.depth, conditions=tuple(args.conditions))
@@ -79,7 +85,8 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
                else ["laxray", "train-risk"])
     try:
         model = train_risk(spec, workers=args.workers or os.cpu_count() or 1, l2=args.l2,
-                           progress=bar.update if bar else None, command=command)
+                           progress=bar.update if bar else None, command=command,
+                           hidden=args.hidden)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     finally:

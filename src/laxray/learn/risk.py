@@ -173,21 +173,24 @@ def risk_data(spec: RiskSpec, workers: int = 1,
     return np.concatenate(xs), np.concatenate(ys), np.concatenate(seeds), np.concatenate(conds)
 
 
-def held_out_auc(x: np.ndarray, lost: np.ndarray, groups: np.ndarray, l2: float = 1.0) -> float:
-    """AUC of models fitted without each group, scored on that group (pooled)."""
+def held_out_auc(x: np.ndarray, lost: np.ndarray, groups: np.ndarray, l2: float = 1.0,
+                 hidden: int = 0) -> float:
+    """AUC of models fitted without each group, scored on that group (pooled); ``hidden``
+    units as :func:`~laxray.policy.risk.fit_risk` takes them."""
     score = np.zeros(len(lost))
     for g in np.unique(groups):
         out = groups == g
         if not (~out).any() or lost[~out].min() == lost[~out].max():
             return float("nan")
-        score[out] = fit_risk(x[~out], lost[~out], l2).predict(x[out])
+        score[out] = fit_risk(x[~out], lost[~out], l2, hidden=hidden).predict(x[out])
     return auc(lost, score)
 
 
 def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
                progress: Callable[[int], None] | None = None,
-               command: Sequence[str] | None = None) -> RiskModel:
-    """Label ``spec``'s scenes and fit the risk model on all of them.
+               command: Sequence[str] | None = None, hidden: int = 0) -> RiskModel:
+    """Label ``spec``'s scenes and fit the risk model on all of them (a logistic regression,
+    or with ``hidden`` > 0 a network of that many hidden units: :func:`fit_risk`).
 
     The model's ``meta`` records the spec, the row counts (in all and per condition) and the
     AUC of leave-one-seed-out fits (``nan`` with a single seed).
@@ -196,13 +199,15 @@ def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
     if len(lost) == 0 or lost.min() == lost.max():
         raise ValueError(f"the {len(lost)} pushes labelled are all "
                          f"{'lost' if lost.all() else 'not lost'}: use more scenes")
-    held = held_out_auc(x, lost, seeds, l2) if len(np.unique(seeds)) > 1 else float("nan")
+    held = (held_out_auc(x, lost, seeds, l2, hidden) if len(np.unique(seeds)) > 1
+            else float("nan"))
     meta = {"spec": {k: (list(v) if isinstance(v, tuple) else v)
                      for k, v in spec.__dict__.items()},
             "rows": int(len(lost)), "lost": int(lost.sum()), "l2": l2,
+            **({"hidden": hidden} if hidden else {}),
             "held_out_auc": None if np.isnan(held) else round(held, 4),
             "by_condition": {k: {"rows": int((conds == k).sum()),
                                  "lost": int(lost[conds == k].sum())} for k in spec.conditions}}
     if command is not None:
         meta["command"] = shlex.join(command)
-    return fit_risk(x, lost, l2, meta=meta)
+    return fit_risk(x, lost, l2, meta=meta, hidden=hidden)

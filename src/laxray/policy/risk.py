@@ -106,19 +106,23 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
 
 @dataclass(frozen=True, eq=False)
 class RiskModel:
-    """Logistic regression from :data:`FEATURES` to the chance that a push loses the search.
+    """A model from :data:`FEATURES` to the chance that a push loses the search: a logistic
+    regression, or with ``hidden`` weights a network of one hidden ``tanh`` layer.
 
     Attributes
     ----------
     mean, scale : numpy.ndarray
         Standardisation of each feature.
     coef : numpy.ndarray
-        Weight of each standardised feature.
+        Weight of each standardised feature (of each hidden unit, with ``hidden``).
     intercept : float
     features : tuple of str
         Column names (must be :data:`FEATURES` to be used by the policy).
     meta : dict
         How it was made (the training command, data sizes, held-out AUC).
+    hidden : numpy.ndarray, optional
+        ``(units, len(features) + 1)``: each hidden unit's weights of the standardised
+        features, then its bias. None: a logistic regression.
     """
 
     mean: np.ndarray
@@ -127,13 +131,21 @@ class RiskModel:
     intercept: float
     features: tuple[str, ...] = FEATURES
     meta: dict[str, Any] = field(default_factory=dict)
+    hidden: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.features)
-        for name in ("mean", "scale", "coef"):
+        if self.hidden is not None:
+            h = np.asarray(self.hidden, dtype=float)
+            if h.ndim != 2 or h.shape[0] < 1 or h.shape[1] != n + 1 or not np.isfinite(h).all():
+                raise ValueError(f"risk model hidden weights must be (units, {n + 1}) finite "
+                                 f"numbers, got shape {h.shape}")
+            object.__setattr__(self, "hidden", h)
+        units = n if self.hidden is None else self.hidden.shape[0]
+        for name, size in (("mean", n), ("scale", n), ("coef", units)):
             arr = np.asarray(getattr(self, name), dtype=float)
-            if arr.shape != (n,) or not np.isfinite(arr).all():
-                raise ValueError(f"risk model {name} must hold {n} finite numbers, "
+            if arr.shape != (size,) or not np.isfinite(arr).all():
+                raise ValueError(f"risk model {name} must hold {size} finite numbers, "
                                  f"got shape {arr.shape}")
             object.__setattr__(self, name, arr)
         if (self.scale <= 0).any():
@@ -143,14 +155,20 @@ class RiskModel:
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """Chance that each row's push loses the search."""
-        z = self.intercept + ((np.asarray(x, float) - self.mean) / self.scale) @ self.coef
+        z = (np.asarray(x, float) - self.mean) / self.scale
+        if self.hidden is not None:
+            z = np.tanh(z @ self.hidden[:, :-1].T + self.hidden[:, -1])
+        z = self.intercept + z @ self.coef
         return 1.0 / (1.0 + np.exp(-np.clip(z, -50, 50)))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
-        return {"features": list(self.features), "mean": self.mean.tolist(),
-                "scale": self.scale.tolist(), "coef": self.coef.tolist(),
-                "intercept": float(self.intercept), "meta": self.meta}
+        d = {"features": list(self.features), "mean": self.mean.tolist(),
+             "scale": self.scale.tolist(), "coef": self.coef.tolist(),
+             "intercept": float(self.intercept), "meta": self.meta}
+        if self.hidden is not None:
+            d["hidden"] = self.hidden.tolist()
+        return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> RiskModel:
@@ -158,7 +176,8 @@ class RiskModel:
         try:
             return cls(np.asarray(d["mean"], float), np.asarray(d["scale"], float),
                        np.asarray(d["coef"], float), float(d["intercept"]),
-                       tuple(d["features"]), dict(d.get("meta", {})))
+                       tuple(d["features"]), dict(d.get("meta", {})),
+                       None if d.get("hidden") is None else np.asarray(d["hidden"], float))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"not a risk model: {exc}") from None
 
@@ -198,9 +217,9 @@ def shipped_risk_model() -> RiskModel:
     return RiskModel.load(SHIPPED_RISK)
 
 
-def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int = 50,
-             meta: dict[str, Any] | None = None) -> RiskModel:
-    """Fit a :class:`RiskModel` by Newton's method on the L2-penalised log-likelihood.
+def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int | None = None,
+             meta: dict[str, Any] | None = None, hidden: int = 0, seed: int = 0) -> RiskModel:
+    """Fit a :class:`RiskModel` on the L2-penalised log-likelihood.
 
     Parameters
     ----------
@@ -209,11 +228,17 @@ def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int =
     lost : numpy.ndarray
         1 where the push lost the search, else 0.
     l2 : float
-        Penalty on the standardised weights (not the intercept).
-    iterations : int
-        Newton steps.
+        Penalty ``l2 / 2 * |w|^2`` on the weights of the standardised features and of the
+        hidden units (not on the biases), against the summed log-likelihood.
+    iterations : int, optional
+        Newton steps of the logistic regression (default 50), or L-BFGS iterations of the
+        network (default 300).
     meta : dict, optional
         Stored with the model.
+    hidden : int
+        Hidden ``tanh`` units (0: a logistic regression, fitted by Newton's method).
+    seed : int
+        Seed of the network's initial weights (the fit is otherwise deterministic).
     """
     x = np.asarray(x, float)
     y = np.asarray(lost, float).ravel()
@@ -222,12 +247,17 @@ def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int =
                          f"got {x.shape} and {y.shape}")
     if len(y) == 0 or y.min() == y.max():
         raise ValueError("need both lost and not-lost pushes to fit a risk model")
+    if hidden < 0:
+        raise ValueError(f"hidden units must be >= 0, got {hidden}")
     mean, scale = x.mean(0), x.std(0)
     scale = np.where(scale > 1e-9, scale, 1.0)
+    if hidden:
+        return _fit_network((x - mean) / scale, y, mean, scale, l2, hidden, seed,
+                            300 if iterations is None else iterations, dict(meta or {}))
     z = np.c_[np.ones(len(x)), (x - mean) / scale]
     w = np.zeros(z.shape[1])
     ridge = l2 * np.diag(np.r_[0.0, np.ones(len(w) - 1)])
-    for _ in range(iterations):
+    for _ in range(50 if iterations is None else iterations):
         p = 1.0 / (1.0 + np.exp(-np.clip(z @ w, -50, 50)))
         grad = z.T @ (p - y) + ridge @ w
         hess = (z * (p * (1 - p))[:, None]).T @ z + ridge
@@ -236,6 +266,40 @@ def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int =
         if np.abs(step).max() < 1e-10:
             break
     return RiskModel(mean, scale, w[1:], float(w[0]), FEATURES, dict(meta or {}))
+
+
+def _fit_network(z: np.ndarray, y: np.ndarray, mean: np.ndarray, scale: np.ndarray, l2: float,
+                 units: int, seed: int, iterations: int, meta: dict[str, Any]) -> RiskModel:
+    """One hidden ``tanh`` layer on standardised rows ``z``, by L-BFGS (scipy)."""
+    from scipy.optimize import minimize
+
+    n = z.shape[1]
+    rng = np.random.default_rng(seed)
+    bound = 1.0 / math.sqrt(n)
+    w0 = np.r_[rng.uniform(-bound, bound, units * (n + 1)),
+               rng.uniform(-1 / math.sqrt(units), 1 / math.sqrt(units), units + 1)]
+    za = np.c_[z, np.ones(len(z))]
+    cut = units * (n + 1)
+
+    def loss(w: np.ndarray) -> tuple[float, np.ndarray]:
+        hid = w[:cut].reshape(units, n + 1)
+        out = w[cut:]
+        a = np.tanh(za @ hid.T)
+        logit = a @ out[:-1] + out[-1]
+        # summed log-loss, stable: log(1 + e^t) - y t
+        f = float(np.sum(np.logaddexp(0.0, logit) - y * logit))
+        f += 0.5 * l2 * (float(np.sum(hid[:, :-1] ** 2)) + float(np.sum(out[:-1] ** 2)))
+        d = 1.0 / (1.0 + np.exp(-np.clip(logit, -50, 50))) - y
+        g_out = np.r_[a.T @ d + l2 * out[:-1], d.sum()]
+        da = np.outer(d, out[:-1]) * (1.0 - a * a)
+        g_hid = da.T @ za
+        g_hid[:, :-1] += l2 * hid[:, :-1]
+        return f, np.r_[g_hid.ravel(), g_out]
+
+    res = minimize(loss, w0, jac=True, method="L-BFGS-B", options={"maxiter": iterations})
+    w = res.x
+    return RiskModel(mean, scale, w[cut:-1], float(w[-1]), FEATURES, meta,
+                     w[:cut].reshape(units, n + 1))
 
 
 def auc(lost: np.ndarray, score: np.ndarray) -> float:
