@@ -86,6 +86,19 @@ def test_registry_and_arguments():
         Reveal(discount=0.0)
     with pytest.raises(ValueError, match="beam"):
         Reveal(beam=0)
+    with pytest.raises(ValueError, match="max_group"):
+        Reveal(max_group=0)
+
+
+def test_max_group_bounds_the_chains():
+    obs = render(touching_pair()).without_truth()
+    views = body_views(obs)
+    pair = Reveal().options(obs, views)
+    assert any(a.group for a in pair)
+    assert Reveal(max_group=2).options(obs, views) == pair
+    # one body per push: the pair stands too close for either to go alone
+    assert Reveal(max_group=1).options(obs, views) == Reveal(chains=False).options(obs, views)
+    assert not any(a.group for a in Reveal(max_group=1).options(obs, views))
 
 
 def test_reveal_pushes_the_body_in_front_of_the_target():

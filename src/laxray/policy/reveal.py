@@ -195,6 +195,9 @@ class Reveal(Policy):
     edge_pad : float
         Passed to :func:`~laxray.policy.options.push_options`: added to ``blade_pad`` where the
         blade goes in beside a side of the body that is not seen as its silhouette.
+    max_group : int
+        Most bodies one chain push moves (with ``chains``): a row of more touching bodies is
+        not pushed from its end.
     break_loops : bool
         A push made earlier in the episode is not made again (the same bodies moved the same
         way) while the surviving poses are still those it was made with, from about the same
@@ -226,7 +229,7 @@ class Reveal(Policy):
                  memory_obstacles: bool = False, experience: bool = False,
                  lookahead_risk: bool = False, seen_target: bool = False,
                  blade_pad: float = 0.0, break_loops: bool = True,
-                 edge_margin: float = 0.0, edge_pad: float = 0.0,
+                 edge_margin: float = 0.0, edge_pad: float = 0.0, max_group: int = 3,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -238,6 +241,8 @@ class Reveal(Policy):
             raise ValueError(f"risk must be >= 0, got {risk}")
         if risk_top < 1:
             raise ValueError(f"risk_top must be at least 1, got {risk_top}")
+        if max_group < 1:
+            raise ValueError(f"max_group must be at least 1, got {max_group}")
         self.risk = float(risk)
         self.risk_top = int(risk_top)
         self._risk_model = (RiskModel.load(risk_model) if isinstance(risk_model, str | os.PathLike)
@@ -269,6 +274,7 @@ class Reveal(Policy):
         self.break_loops = bool(break_loops)
         self.edge_margin = float(edge_margin)
         self.edge_pad = float(edge_pad)
+        self.max_group = int(max_group)
         self._experience = Experience()
         self.collisions = collisions
         self.sweep = sweep
@@ -344,7 +350,7 @@ class Reveal(Policy):
 
     def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
         """The widened push set."""
-        return push_options(obs, views, max_group=3 if self.chains else 1,
+        return push_options(obs, views, max_group=self.max_group if self.chains else 1,
                             fractions=self.fractions, insertions=self.insertions,
                             sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate,
                             hold=self.chain_hold, apart=self.chain_apart,
