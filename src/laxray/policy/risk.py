@@ -5,11 +5,12 @@ push runs a body into the hidden target or jams it against a wall, and from then
 reveals the target. The predicted image cannot show that (it assumes nothing stands behind a
 pushed body), but the observation carries hints: how much of the surviving pose set the push
 sweeps through, how close to a wall it leaves the bodies, how much of the target is already in
-view. :class:`RiskModel` is a logistic regression from those hints (:data:`FEATURES`) to the
-probability that the search is *lost* after the push, i.e. that no sequence of a few pushes
-reveals the target any more. It is trained on FOSS episodes labelled by the oracle, which sees
-the true scene (:mod:`laxray.learn.risk`, ``laxray train-risk``); using it reads only the
-observation. The shipped model is ``weights/risk.json`` next to this module.
+view. :class:`RiskModel` is a logistic regression (or a network of one hidden layer) from
+those hints (:data:`FEATURES`) to the probability that the search is *lost* after the push,
+i.e. that no sequence of a few pushes reveals the target any more. It is trained on FOSS
+episodes labelled by the oracle, which sees the true scene (:mod:`laxray.learn.risk`,
+``laxray train-risk``); using it reads only the observation. The shipped model is
+``weights/risk.json`` next to this module.
 """
 
 from __future__ import annotations
