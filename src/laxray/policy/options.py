@@ -50,7 +50,7 @@ def seen_edge(obs: Observation, v: BodyView, side: str, tol: float = 0.005) -> b
     ``tol`` metres of the body's extreme on that side, has beside it (in the image, on that
     side) the shelf, a farther surface or the background, not a nearer body, a missing
     reading or the image's edge. False: the body's true side may stand further out."""
-    h, w = obs.depth.shape
+    w = obs.depth.shape[1]
     pix = np.asarray(v.pixels)
     if len(pix) == 0 or obs.segmentation is None:
         return False
