@@ -108,11 +108,14 @@ class Foresight(Reveal):
         return plan(scene, self.success, self.depth, self.budget, blade=self._blade) is not None
 
     def losses(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
-               actions: list[Action]) -> tuple[np.ndarray, np.ndarray]:
+               actions: list[Action], weights: np.ndarray | None = None,
+               ) -> tuple[np.ndarray, np.ndarray]:
         """Share of the imagined scenes each push loses (see the module's description), and
-        share in which the target stops it without being revealed."""
+        share in which the target stops it without being revealed; the imagined targets drawn
+        from ``poses`` in proportion to ``weights`` (default: uniformly)."""
         rng = np.random.default_rng([self.seed, self._step])
-        scenes = Imagination(obs, views, self.depth_factor).scenes(poses, self.samples, rng)
+        scenes = Imagination(obs, views, self.depth_factor).scenes(poses, self.samples, rng,
+                                                                   weights=weights)
         lost = np.zeros(len(actions))
         hit = np.zeros(len(actions))
         if not scenes:
@@ -148,7 +151,9 @@ class Foresight(Reveal):
         if not ranked:
             return None
         head = order[: self.top]
-        lost, hit = self.losses(obs, views, table.poses[poses], [ranked[i][3] for i in head])
+        weights = None if self._weights is None else self._weights[poses]
+        lost, hit = self.losses(obs, views, table.poses[poses], [ranked[i][3] for i in head],
+                                weights)
         self.last_losses = lost.tolist()
         score = value[head] - self.weight * lost - self.hit_weight * hit
         best = head[int(np.argmax(score))]  # first of equals: REVEAL's order

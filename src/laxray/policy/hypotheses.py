@@ -135,15 +135,19 @@ class Imagination:
         return Scene(self.obs.shelf, self.obs.camera, tuple(bodies), self.target_id)
 
     def scenes(self, poses: np.ndarray, n: int, rng: np.random.Generator,
-               tries: int = 3) -> list[Scene]:
+               tries: int = 3, weights: np.ndarray | None = None) -> list[Scene]:
         """Up to ``n`` scenes, targets drawn from ``poses`` (``(k, 3)``) with replacement
-        (each draw tried ``tries`` times)."""
+        (each draw tried ``tries`` times), uniformly or in proportion to ``weights``."""
         out: list[Scene] = []
         if len(poses) == 0:
             return out
+        p = None
+        if weights is not None and float(np.sum(weights)) > 0:
+            p = np.asarray(weights, dtype=float) / float(np.sum(weights))
         for _ in range(n):
             for _ in range(tries):
-                s = self.scene(poses[rng.integers(len(poses))], rng)
+                k = rng.integers(len(poses)) if p is None else rng.choice(len(poses), p=p)
+                s = self.scene(poses[k], rng)
                 if s is not None:
                     out.append(s)
                     break

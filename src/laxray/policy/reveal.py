@@ -76,6 +76,7 @@ from .dar import covers_target
 from .experience import Experience, same_layout
 from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
 from .options import push_options
+from .pose_prior import pose_weights
 from .risk import RiskModel, push_features, shipped_risk_model
 from .sweeps import _collisions, push_sweep
 
@@ -206,6 +207,14 @@ class Reveal(Policy):
         push since: the search decides from the frame and the poses, so back in that state it
         would make the same push and go round the same loop until its budget is spent
         (docs/robustness.md, "Loops").
+    pose_prior : bool
+        Weigh the surviving poses by the chance that no seen body reaches back to them
+        (:func:`~laxray.policy.pose_prior.pose_weights`: a body is about as deep as it is
+        wide, and the target cannot stand inside it), instead of taking them as equally
+        likely, in every reveal share.
+    prior_depth, prior_floor : tuple of float, float
+        With ``pose_prior``: the range of a body's depth as a multiple of its seen width, and
+        the weight of a pose a seen body surely reaches.
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -230,6 +239,8 @@ class Reveal(Policy):
                  lookahead_risk: bool = False, seen_target: bool = False,
                  blade_pad: float = 0.0, break_loops: bool = True,
                  edge_margin: float = 0.0, edge_pad: float = 0.0, max_group: int = 3,
+                 pose_prior: bool = False, prior_depth: tuple[float, float] = (0.7, 1.3),
+                 prior_floor: float = 0.1,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -275,6 +286,14 @@ class Reveal(Policy):
         self.edge_margin = float(edge_margin)
         self.edge_pad = float(edge_pad)
         self.max_group = int(max_group)
+        if not 0.0 < prior_depth[0] <= prior_depth[1]:
+            raise ValueError(f"prior_depth must be a range 0 < low <= high, got {prior_depth}")
+        if not 0.0 <= prior_floor <= 1.0:
+            raise ValueError(f"prior_floor must be in [0, 1], got {prior_floor}")
+        self.pose_prior = bool(pose_prior)
+        self.prior_depth = (float(prior_depth[0]), float(prior_depth[1]))
+        self.prior_floor = float(prior_floor)
+        self._weights: np.ndarray | None = None
         self._experience = Experience()
         self.collisions = collisions
         self.sweep = sweep
@@ -452,8 +471,15 @@ class Reveal(Policy):
             hit = _collisions(table.poses, poses, obs.target_size[0] / 2,
                               obs.target_size[1] / 2, push_sweep(obs, a, by_label))
             revealed &= ~hit
-        r = float(revealed.mean()) if len(poses) else 0.0
-        return r, float(shares.mean()) if len(poses) else 0.0, a, pred, revealed
+        if not len(poses):
+            return 0.0, 0.0, a, pred, revealed
+        if self._weights is None:
+            return float(revealed.mean()), float(shares.mean()), a, pred, revealed
+        w = self._weights[poses]
+        total = float(w.sum())
+        if total <= 0.0:
+            return float(revealed.mean()), float(shares.mean()), a, pred, revealed
+        return (float(w @ revealed) / total, float(w @ shares) / total, a, pred, revealed)
 
     def _seen(self, obs: Observation) -> np.ndarray:
         """Pixels where ``obs`` shows the target, flat (with ``seen_target``; else none)."""
@@ -495,6 +521,11 @@ class Reveal(Policy):
         share of the surviving poses after the push. With ``last_resort``, the pushes that
         would cover the visible target more are ranked when no other is left.
         """
+        self._weights = None
+        if self.pose_prior and len(poses):
+            self._weights = np.zeros(len(table))
+            self._weights[poses] = pose_weights(table.poses[poses], obs.target_size, views,
+                                                self.prior_depth, self.prior_floor)
         bg = self.behind(obs)
         scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort,
                               background=bg, outcomes=self.experience)
