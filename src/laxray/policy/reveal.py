@@ -57,7 +57,10 @@ a body back and forth: predicting a push already made from the same layout by th
 gave (``experience``) and valuing the lookahead's last level less the learned risk
 (``lookahead_risk``): on the design seeds of ``aspect-3:1``, ``aspect-4:1`` and
 ``held-out-shapes`` they find within three scenes of the default (docs/robustness.md, "Tried on
-the wide targets").
+the wide targets"). So is a prior over the target's poses (``pose_prior``:
+:func:`~laxray.policy.pose_prior.pose_weights`, a pose less likely where a seen body probably
+reaches back to it): on the four design seeds of nine conditions it found four fewer of 3,600
+targets in FOSS and three more of 200 in MuJoCo (docs/robustness.md).
 """
 
 from __future__ import annotations
