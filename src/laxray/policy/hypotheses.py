@@ -142,8 +142,9 @@ class Imagination:
         if len(poses) == 0:
             return out
         p = None
-        if weights is not None and float(np.sum(weights)) > 0:
-            p = np.asarray(weights, dtype=float) / float(np.sum(weights))
+        total = 0.0 if weights is None else float(np.sum(weights))
+        if total > 0:
+            p = np.asarray(weights, dtype=float) / total
         for _ in range(n):
             for _ in range(tries):
                 k = rng.integers(len(poses)) if p is None else rng.choice(len(poses), p=p)

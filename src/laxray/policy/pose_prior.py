@@ -46,7 +46,7 @@ def footprint_points(poses: np.ndarray, size: tuple[float, float], n: int = SAMP
 
 
 def _front(view: BodyView) -> tuple[np.ndarray, np.ndarray]:
-    """Bin edges' left ends and the nearest seen y in each x bin of a body's seen points."""
+    """The centres of the x bins a body's seen points fall in, and the nearest seen y in each."""
     x, y = view.points[:, 0], view.points[:, 1]
     lo = float(x.min())
     bins = np.floor((x - lo) / FRONT_BIN).astype(np.int64)

@@ -476,13 +476,11 @@ class Reveal(Policy):
             revealed &= ~hit
         if not len(poses):
             return 0.0, 0.0, a, pred, revealed
-        if self._weights is None:
+        w = None if self._weights is None else self._weights[poses]
+        total = 0.0 if w is None else float(w.sum())
+        if total <= 0.0:  # equally likely poses
             return float(revealed.mean()), float(shares.mean()), a, pred, revealed
-        w = self._weights[poses]
-        total = float(w.sum())
-        if total <= 0.0:
-            return float(revealed.mean()), float(shares.mean()), a, pred, revealed
-        return (float(w @ revealed) / total, float(w @ shares) / total, a, pred, revealed)
+        return float(w @ revealed) / total, float(w @ shares) / total, a, pred, revealed
 
     def _seen(self, obs: Observation) -> np.ndarray:
         """Pixels where ``obs`` shows the target, flat (with ``seen_target``; else none)."""
