@@ -17,7 +17,9 @@ and a ``"sensor"`` key changes fields of the condition's sensor model
 (:class:`laxray.robot.sensor.SensorNoise`) for that variant, to see which part of the sensor a
 policy's failures come from (e.g. ``{"sensor": {"edge_dropout": 0}}``; only with a condition
 that has one, ``primesense`` or ``hard``). ``--workers N`` searches the scenes in N processes:
-the same episodes and figures, in about 1/N of the time.
+the same episodes and figures, in about 1/N of the time. ``--episodes FILE`` appends every
+search (variant, root seed, occluders, scene, found, pushes) to a JSON-lines file, to see which
+scenes two variants differ on.
 """
 
 from __future__ import annotations
@@ -57,10 +59,12 @@ def _episode(job: tuple) -> tuple[bool, int, float]:
 
 
 def run(variant: dict, world: str, friction: float, seeds: list[int], counts: list[int],
-        scenes: int, condition: str = "paper", workers: int = 1) -> dict:
+        scenes: int, condition: str = "paper", workers: int = 1,
+        episodes: str | None = None) -> dict:
     """Search every design scene with ``Reveal(**variant)`` (or the policy the variant names);
     the figures of one row. ``workers`` > 1 searches the scenes in that many processes (the
-    same episodes)."""
+    same episodes). ``episodes``: a JSON-lines file each search is appended to (the variant,
+    root seed, occluders, scene index, found, pushes), to compare variants scene by scene."""
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in variant.items()}
     name = kwargs.pop("policy", "reveal")
     cond = get_condition(condition)
@@ -80,6 +84,12 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
     else:
         out = [_episode(job) for job in jobs]
     found = [o[0] for o in out]
+    if episodes:
+        with open(episodes, "a") as f:
+            for o, job in zip(out, jobs, strict=True):
+                f.write(json.dumps({"variant": variant, "condition": condition, "world": world,
+                                    "seed": job[6], "occluders": job[7], "scene": job[8],
+                                    "found": o[0], "pushes": o[1]}) + "\n")
     big = [o[0] for o, job in zip(out, jobs, strict=True) if job[7] == max(counts)]
     pushes = [o[1] for o in out if o[0]]
     moved = [o[2] >= 0.01 for o in out]
@@ -102,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="Reveal keyword arguments (repeat for several; default: {})")
     p.add_argument("--workers", type=int, default=1,
                    help="processes searching the scenes (default 1; the same episodes)")
+    p.add_argument("--episodes", metavar="FILE",
+                   help="append every search to this JSON-lines file (scene by scene)")
     args = p.parse_args(argv)
     variants = [json.loads(v) for v in (args.variant or ["{}"])]
     print(f"machine: {machine()}")
@@ -118,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|")
     for v in variants:
         r = run(v, args.world, args.friction, args.seeds, args.counts, args.scenes,
-                args.condition, workers=max(1, args.workers))
+                args.condition, workers=max(1, args.workers), episodes=args.episodes)
         print(f"| `{json.dumps(v)}` | {r['found']} of {r['of']} | {r['largest']:.1%} | "
               f"{r['pushes']:.2f} | {r['target_moved']:.1%} | {r['seconds']:.0f} |", flush=True)
     return 0

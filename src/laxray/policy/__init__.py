@@ -6,7 +6,7 @@ know them all. A new policy is a module here with a ``@register("name")`` factor
 below.
 """
 
-from . import dar, der, foresight, reveal, uniform  # noqa: F401 - each registers its policies
+from . import dar, der, endgame, foresight, reveal, uniform  # noqa: F401 - each registers its policies
 from .actions import Action, candidates, predict
 from .base import Policy, available, make_policy, register
 

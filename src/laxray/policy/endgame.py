@@ -1,0 +1,214 @@
+"""ENDGAME: REVEAL, with its last pushes tried on imagined scenes once the target is nearly
+located.
+
+REVEAL's value predicts a push through the pixels it moves, with nothing assumed behind them.
+Early in a search that optimism is what points it at the bodies whose removal opens the most
+(docs/foresight.md, "Exact predictions make REVEAL worse"). Late in a search it is what loses
+it. Once a push has shown part of the target, the surviving poses are a few dozen grid poses
+around the seen part, and many failed design searches reach that state with a way still open
+(``benchmarks/condition_failures.py --list``), then lose it or spend the budget on pushes
+that do not get the last bodies out of the way (docs/endgame.md). Two things stand in the way
+there, and this policy changes both, only while at most ``poses`` poses survive:
+
+* **The pushes offered.** REVEAL's blade goes in as deep as its lane is clear (three quarters
+  of the body's seen width behind its front), which, with the target just behind the body,
+  runs the blade into it; and a body pushed towards a wall stops a blade's width short of it,
+  so that it can be pushed back, which can leave the last centimetres of the target hidden.
+  In the endgame every push is also offered at each blade depth of ``end_insertions`` on its
+  own, and going up to the wall (``end_margin``).
+* **The choice.** A whole scene imagined from the observation (the seen bodies completed
+  behind their seen points, the target at a surviving pose:
+  :class:`~laxray.policy.hypotheses.Imagination`) is nearly the true one when the target is
+  nearly located, and FOSS can say what a push does there. The ``top`` best pushes of
+  REVEAL's order (over the widened set, and REVEAL's own choice among the ordinary pushes) are
+  each simulated on ``samples`` imagined scenes and scored by what follows on each: 1 when it
+  reveals the target there, ``later`` when FOSS's planner (:func:`~laxray.sim.planner.plan`,
+  ``depth`` pushes, ``budget`` simulated pushes) then finds a way that does, 0 otherwise.
+  The push of highest mean score is taken when it beats REVEAL's own choice by ``margin`` or
+  more; otherwise REVEAL's choice stands.
+
+With more poses alive the choice is REVEAL's. The scenes are drawn from a generator seeded
+per decision (``seed`` and the step), so seeded decisions repeat exactly. The policy reads the
+observation only: FOSS serves as a model (``sim.physics``, ``sim.planner``), never as the
+world.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..observation import Observation
+from ..perception.belief import Belief, Perception
+from ..render import visible_fraction
+from ..sim.physics import Blade, push
+from ..sim.planner import plan
+from .actions import Action, BladeSpec, BodyView
+from .base import Policy, register
+from .hypotheses import Imagination
+from .options import push_options
+from .reveal import Reveal
+
+
+class Endgame(Reveal):
+    """REVEAL, with its last pushes widened and chosen on imagined scenes.
+
+    Parameters
+    ----------
+    poses : int
+        Most surviving poses at which the endgame is played (0: never; plain REVEAL).
+    samples : int
+        Scenes imagined per endgame decision.
+    top : int
+        Pushes of REVEAL's order scored there.
+    later : float
+        Score of an imagined scene that the push does not reveal but after which the planner
+        finds a way that does (0: the reveal alone counts, and no planner runs).
+    depth, budget : int
+        Pushes and simulated pushes of that planner.
+    margin : float
+        How much higher than REVEAL's own choice a push must score to be taken instead.
+    end_insertions : tuple of float
+        Blade depths (multiples of the body's seen width behind its front) each offered on its
+        own in the endgame; empty: REVEAL's ``insertions`` as REVEAL uses them.
+    end_margin : float, optional
+        Room left before the wall by the further pushes offered in the endgame (None: none
+        offered beyond REVEAL's ``wall_margin``).
+    score : bool
+        Choose on imagined scenes. False: the widened pushes, chosen as REVEAL chooses (an
+        ablation).
+    depth_factor : tuple of float
+        Range of a body's depth as a multiple of its seen width
+        (:class:`~laxray.policy.hypotheses.Imagination`).
+    seed : int
+        Seed of the scenes drawn (with the decision's step).
+    blade : BladeSpec, optional
+        The blade the pushes are simulated with.
+    **kwargs
+        :class:`~laxray.policy.reveal.Reveal`'s parameters.
+    """
+
+    def __init__(self, poses: int = 64, samples: int = 16, top: int = 12, later: float = 0.5,
+                 depth: int = 1, budget: int = 200, margin: float = 0.1,
+                 end_insertions: tuple[float, ...] = (0.75, 0.5, 0.2),
+                 end_margin: float | None = 0.0, score: bool = True,
+                 depth_factor: tuple[float, float] = (0.7, 1.3), seed: int = 0,
+                 blade: BladeSpec | None = None, **kwargs) -> None:
+        super().__init__(**kwargs)
+        if poses < 0:
+            raise ValueError(f"poses must be >= 0, got {poses}")
+        if samples < 1 or top < 1:
+            raise ValueError(f"samples and top must be at least 1, got {samples}, {top}")
+        if not 0.0 <= later <= 1.0:
+            raise ValueError(f"later must be in [0, 1], got {later}")
+        if depth < 1 or budget < 1:
+            raise ValueError(f"depth and budget must be at least 1, got {depth}, {budget}")
+        if not margin >= 0.0:
+            raise ValueError(f"margin must be >= 0, got {margin}")
+        if any(not 0.0 < x <= 1.0 for x in end_insertions):
+            raise ValueError(f"end_insertions must lie in (0, 1], got {end_insertions}")
+        if end_margin is not None and not end_margin >= 0.0:
+            raise ValueError(f"end_margin must be >= 0 or None, got {end_margin}")
+        self.poses = int(poses)
+        self.samples = int(samples)
+        self.top = int(top)
+        self.later = float(later)
+        self.depth = int(depth)
+        self.budget = int(budget)
+        self.margin = float(margin)
+        self.end_insertions = tuple(float(x) for x in end_insertions)
+        self.end_margin = None if end_margin is None else float(end_margin)
+        self.score = bool(score)
+        self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
+        self.seed = int(seed)
+        spec = blade or BladeSpec()
+        self._blade = Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
+        self.name = "endgame"
+
+    def reset(self, perception: Perception | None = None) -> None:
+        """Start a new episode."""
+        super().reset(perception)
+        self._step = 0
+        self.last_scores: list[float] = []
+
+    def end_options(self, obs: Observation, views: list[BodyView],
+                    actions: list[Action]) -> list[Action]:
+        """The pushes offered in the endgame beyond ``actions``: each blade depth of
+        ``end_insertions`` on its own, each with REVEAL's ``wall_margin`` and ``end_margin``;
+        none that repeats one of ``actions`` or is known to fail."""
+        have = {_key(a) for a in actions}
+        out = []
+        margins = [self.wall_margin] + ([] if self.end_margin is None else [self.end_margin])
+        for ins in [(x,) for x in self.end_insertions] or [self.insertions]:
+            for m in margins:
+                for a in push_options(obs, views,
+                                      max_group=self.max_group if self.chains else 1,
+                                      fractions=self.fractions, insertions=ins,
+                                      wall_margin=m, blade_pad=self.blade_pad):
+                    k = _key(a)
+                    if k not in have and not self._is_blocked(a):
+                        have.add(k)
+                        out.append(a)
+        return out
+
+    def scores(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
+               actions: list[Action], weights: np.ndarray | None = None) -> np.ndarray:
+        """Mean score of each push over the imagined scenes (the module's description), the
+        targets drawn from ``poses`` in proportion to ``weights`` (default: uniformly); zeros
+        when no scene could be imagined."""
+        rng = np.random.default_rng([self.seed, self._step])
+        scenes = Imagination(obs, views, self.depth_factor).scenes(poses, self.samples, rng,
+                                                                   weights=weights)
+        out = np.zeros(len(actions))
+        if not scenes:
+            return out
+        for s in scenes:
+            for k, a in enumerate(actions):
+                after, _ = push(s, None, a.direction, a.distance, blade=self._blade,
+                                start=a.start)
+                if visible_fraction(after) >= self.success:
+                    out[k] += 1.0
+                elif self.later > 0 and plan(after, self.success, self.depth, self.budget,
+                                             blade=self._blade) is not None:
+                    out[k] += self.later
+        return out / len(scenes)
+
+    def choose(self, obs: Observation, belief: Belief, actions: list[Action],
+               views: list[BodyView]) -> Action | None:
+        """REVEAL's choice; with at most ``poses`` poses alive, the push of the widened set
+        that scores best on the imagined scenes when it beats REVEAL's by ``margin``."""
+        table, poses = self.surviving(obs)
+        actions = self.unlooped(obs, actions)
+        ranked, order, _ = self.risk_order(obs, table, poses, actions, views)
+        self._step += 1
+        self.last_scores = []
+        if not ranked:
+            return None
+        choice = ranked[order[0]][3]  # REVEAL's
+        if not 0 < len(poses) <= self.poses:
+            return choice
+        extra = self.end_options(obs, views, actions)
+        if extra:
+            ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)
+        head = [ranked[i][3] for i in order[: self.top]]
+        if not self.score:
+            return head[0]
+        if choice not in head:
+            head = [choice, *head[: self.top - 1]]
+        weights = None if self._weights is None else self._weights[poses]
+        score = self.scores(obs, views, table.poses[poses], head, weights)
+        self.last_scores = score.tolist()
+        best = int(np.argmax(score))  # the first of equals: REVEAL's order
+        if score[best] < score[head.index(choice)] + self.margin:
+            return choice
+        return head[best]
+
+
+def _key(a: Action) -> tuple:
+    """What tells two pushes apart, to millimetres."""
+    return (a.label, a.direction, round(a.distance, 3), round(a.start[0], 3),
+            round(a.start[1], 3), a.group)
+
+
+@register("endgame")
+def _endgame(**kwargs) -> Policy:
+    return Endgame(**kwargs)

@@ -1,0 +1,85 @@
+"""ENDGAME: REVEAL with its last pushes widened and chosen on imagined scenes."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import box, cyl, make_scene
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from laxray import generate_scene, render
+from laxray.perception.belief import ExactPerception
+from laxray.policy import make_policy
+from laxray.policy.actions import body_views, predict
+from laxray.policy.endgame import Endgame
+from laxray.policy.reveal import Reveal
+from laxray.search import search
+
+
+def test_registry_and_arguments():
+    assert make_policy("endgame").name == "endgame"
+    for bad in ({"poses": -1}, {"samples": 0}, {"top": 0}, {"later": 1.5}, {"depth": 0},
+                {"margin": -0.1}, {"end_insertions": (0.0,)}, {"end_margin": -0.01}):
+        with pytest.raises(ValueError):
+            Endgame(**bad)
+
+
+def test_without_an_endgame_it_is_reveal():
+    scene = generate_scene(6, 5)
+    assert search(scene, Endgame(poses=0)).actions == search(scene, Reveal()).actions
+
+
+def test_the_endgame_offers_each_blade_depth_and_the_push_up_to_the_wall():
+    # a cube 0.04 m from the left wall, a target behind it
+    s = make_scene([box(1, -0.22, 0.2, sx=0.08, sy=0.08),
+                    box(2, -0.2, 0.4, sx=0.07, sy=0.07, h=0.07)], target_id=2)
+    obs = render(s).without_truth()
+    views = body_views(obs)
+    pol = Endgame()
+    pol.reset(ExactPerception())
+    _, actions = pol.feasible(obs)
+    extra = pol.end_options(obs, views, actions)
+    left = [a for a in actions if a.label == 1 and a.direction == "left"]
+    more = [a for a in extra if a.label == 1 and a.direction == "left"]
+    assert left and more
+    # further than any ordinary push: the wall_margin is not kept
+    assert max(a.distance for a in more) > max(a.distance for a in left) + 0.015
+    # the blade at three depths behind the body's front
+    assert len({round(a.start[1], 3) for a in more + left}) == 3
+    keys = [(a.label, a.direction, round(a.distance, 3), a.start, a.group) for a in extra]
+    assert len(keys) == len(set(keys))
+
+
+def test_seeded_decisions_repeat_exactly():
+    scene = generate_scene(8, 11)
+    first = search(scene, Endgame(poses=10**6, samples=4, seed=3))
+    again = search(scene, Endgame(poses=10**6, samples=4, seed=3))
+    assert first.actions == again.actions and first.success == again.success
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 100_000), st.sampled_from([4, 6, 8]))
+def test_endgame_reads_only_the_observation_and_never_covers_a_revealed_target(seed, n):
+    scene = generate_scene(n, seed, max_visible=0.6)
+    obs = render(scene).without_truth()
+    assert obs.amodal_mask is None
+    perc = ExactPerception()
+    pol = Endgame(poses=10**6, samples=4, top=4)  # the endgame at every decision
+    pol.reset(perc)
+    a = pol.decide(obs, perc.update(obs))
+    if a is not None:
+        assert predict(obs, a).target_mask.sum() >= obs.target_mask.sum()
+        assert 1 <= len(pol.last_scores) <= 4
+        assert all(0.0 <= x <= 1.0 for x in pol.last_scores)
+
+
+def test_no_feasible_push_is_none_not_an_error():
+    # one cylinder jammed between the walls: no blade fits beside it
+    s = make_scene([cyl(1, 0.0, 0.3, r=0.29, h=0.1), box(2, 0.25, 0.56, sx=0.07, sy=0.07,
+                                                            h=0.07)], target_id=2)
+    obs = render(s).without_truth()
+    perc = ExactPerception()
+    pol = Endgame(poses=10**6)
+    pol.reset(perc)
+    assert pol.decide(obs, perc.update(obs)) is None
+    assert search(s, Endgame()).end == "no-action"
