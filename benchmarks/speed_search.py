@@ -7,7 +7,8 @@ Run from the repository root::
 
 Exact occupancy is timed on the first observation of each scene (the pose table is built once
 per camera and cached, and its build is reported apart). Decision times are the median over
-every decision of full searches (at most 10 pushes) with each policy on the same scenes.
+every decision of full searches (at most 10 pushes) with each policy on the same scenes; the
+longest decision is printed with each policy's wall time.
 Targets from the project's issues: occupancy <= 5 ms; median decision DAR <= 20 ms,
 DER-1 <= 50 ms, DER-2 <= 0.3 s, DER-3 <= 2 s, REVEAL <= 1 s.
 """
@@ -94,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
             dts += ep.decision_times
             wins += ep.success
             steps.append(ep.steps)
-        results[pol] = (time.perf_counter() - t, wins, np.mean(steps))
+        results[pol] = (time.perf_counter() - t, wins, np.mean(steps),
+                        float(np.max(dts)) if dts else float("nan"))
         rows.append((f"decision {pol} (median over {len(dts)})",
                      float(np.median(dts)) if dts else float("nan"), TARGETS.get(pol)))
     print(f"pose table build (1792 poses, once per camera): {build * 1e3:.0f} ms")
@@ -106,10 +108,11 @@ def main(argv: list[str] | None = None) -> int:
         tgt = "-" if target is None else f"<= {target * 1e3:g} ms"
         print(f"| {name} | {v * 1e3:.2f} ms | {tgt} | {res} |")
     print()
-    print("| policy | wall time for the scenes | successes | mean pushes |")
-    print("|---|---|---|---|")
-    for pol, (wall, wins, steps) in results.items():
-        print(f"| {pol} | {wall:.1f} s | {wins}/{len(scenes)} | {steps:.2f} |")
+    print("| policy | wall time for the scenes | successes | mean pushes | longest decision |")
+    print("|---|---|---|---|---|")
+    for pol, (wall, wins, steps, longest) in results.items():
+        print(f"| {pol} | {wall:.1f} s | {wins}/{len(scenes)} | {steps:.2f} | "
+              f"{longest * 1e3:.0f} ms |")
     return 0
 
 
