@@ -189,7 +189,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("scene", metavar="SCENE.json", help="scene file to search")
     p.add_argument("--policy", type=policy_arg, default="default", metavar="NAME",
                    help="default (the best policy here: reveal), reveal or reveal-N (its "
-                        "lookahead N >= 1), or the paper's uniform, dar, der-N for any N >= 1 "
+                        "lookahead N >= 1), foresight, endgame (docs/foresight.md, "
+                        "docs/endgame.md), or the paper's uniform, dar, der-N for any N >= 1 "
                         "(der-1, der-2, der-3, ...; the lookahead's cost grows quickly with N)")
     add_perception_options(p)
     p.add_argument("--fusion", choices=("min", "poses"), default="min",
