@@ -40,12 +40,11 @@ import numpy as np
 from ..observation import Observation
 from ..perception.belief import Belief, Perception
 from ..render import visible_fraction
-from ..sim.physics import Blade, push
+from ..sim.physics import push
 from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
-from .hypotheses import Imagination
-from .options import push_options
+from .hypotheses import decision_scenes, model_blade
 from .reveal import Reveal
 
 
@@ -120,8 +119,7 @@ class Endgame(Reveal):
         self.score = bool(score)
         self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
         self.seed = int(seed)
-        spec = blade or BladeSpec()
-        self._blade = Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
+        self._blade = model_blade(blade)
         self.name = "endgame"
 
     def reset(self, perception: Perception | None = None) -> None:
@@ -140,10 +138,7 @@ class Endgame(Reveal):
         margins = [self.wall_margin] + ([] if self.end_margin is None else [self.end_margin])
         for ins in [(x,) for x in self.end_insertions] or [self.insertions]:
             for m in margins:
-                for a in push_options(obs, views,
-                                      max_group=self.max_group if self.chains else 1,
-                                      fractions=self.fractions, insertions=ins,
-                                      wall_margin=m, blade_pad=self.blade_pad):
+                for a in self.options(obs, views, insertions=ins, wall_margin=m):
                     k = _key(a)
                     if k not in have and not self._is_blocked(a):
                         have.add(k)
@@ -155,9 +150,8 @@ class Endgame(Reveal):
         """Mean score of each push over the imagined scenes (the module's description), the
         targets drawn from ``poses`` in proportion to ``weights`` (default: uniformly); zeros
         when no scene could be imagined."""
-        rng = np.random.default_rng([self.seed, self._step])
-        scenes = Imagination(obs, views, self.depth_factor).scenes(poses, self.samples, rng,
-                                                                   weights=weights)
+        scenes = decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
+                                 self.depth_factor, weights)
         out = np.zeros(len(actions))
         if not scenes:
             return out

@@ -30,11 +30,11 @@ from ..observation import Observation
 from ..perception.belief import Belief, Perception
 from ..render import visible_fraction
 from ..scene import Scene
-from ..sim.physics import Blade, push
+from ..sim.physics import push
 from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
-from .hypotheses import Imagination
+from .hypotheses import decision_scenes, model_blade
 from .reveal import Reveal
 
 
@@ -94,8 +94,7 @@ class Foresight(Reveal):
         self.stops = tuple(stops)
         self.max_checks = int(max_checks)
         self.hit_weight = float(hit_weight)
-        spec = blade or BladeSpec()
-        self._blade = Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
+        self._blade = model_blade(blade)
         self.name = "foresight"
 
     def reset(self, perception: Perception | None = None) -> None:
@@ -113,9 +112,8 @@ class Foresight(Reveal):
         """Share of the imagined scenes each push loses (see the module's description), and
         share in which the target stops it without being revealed; the imagined targets drawn
         from ``poses`` in proportion to ``weights`` (default: uniformly)."""
-        rng = np.random.default_rng([self.seed, self._step])
-        scenes = Imagination(obs, views, self.depth_factor).scenes(poses, self.samples, rng,
-                                                                   weights=weights)
+        scenes = decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
+                                 self.depth_factor, weights)
         lost = np.zeros(len(actions))
         hit = np.zeros(len(actions))
         if not scenes:

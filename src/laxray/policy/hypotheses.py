@@ -25,7 +25,8 @@ import numpy as np
 from ..geometry import box_vertices, convex_hull, gap
 from ..observation import Observation
 from ..scene import Body, Scene
-from .actions import BodyView
+from ..sim.physics import Blade
+from .actions import BladeSpec, BodyView
 
 #: Grid (metres) the seen points are snapped to before their hull is taken.
 SNAP = 0.002
@@ -153,3 +154,19 @@ class Imagination:
                     out.append(s)
                     break
         return out
+
+
+def model_blade(spec: BladeSpec | None = None) -> Blade:
+    """FOSS's blade for pushes simulated on imagined scenes: the one the policy plans with."""
+    spec = spec or BladeSpec()
+    return Blade(thickness=spec.thickness, height=spec.height, z=spec.z)
+
+
+def decision_scenes(obs: Observation, views: list[BodyView], poses: np.ndarray, n: int,
+                    seed: int, step: int, depth_factor: tuple[float, float] = (0.7, 1.3),
+                    weights: np.ndarray | None = None) -> list[Scene]:
+    """Up to ``n`` scenes imagined for one decision (:meth:`Imagination.scenes`), from a
+    generator seeded by ``seed`` and the decision's ``step``, so that a seeded search repeats
+    exactly."""
+    rng = np.random.default_rng([seed, step])
+    return Imagination(obs, views, depth_factor).scenes(poses, n, rng, weights=weights)

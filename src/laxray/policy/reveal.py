@@ -370,11 +370,17 @@ class Reveal(Policy):
             return self._behind[1]
         return None
 
-    def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
-        """The widened push set."""
+    def options(self, obs: Observation, views: list[BodyView],
+                insertions: tuple[float, ...] | None = None,
+                wall_margin: float | None = None) -> list[Action]:
+        """The widened push set; ``insertions`` and ``wall_margin``, when given, in place of
+        the policy's own."""
         return push_options(obs, views, max_group=self.max_group if self.chains else 1,
-                            fractions=self.fractions, insertions=self.insertions,
-                            sweep=self.sweep, wall_margin=self.wall_margin, plate=self.plate,
+                            fractions=self.fractions,
+                            insertions=self.insertions if insertions is None else insertions,
+                            sweep=self.sweep,
+                            wall_margin=self.wall_margin if wall_margin is None else wall_margin,
+                            plate=self.plate,
                             hold=self.chain_hold, apart=self.chain_apart,
                             extra=self._remembered_points(obs, views), blade_pad=self.blade_pad,
                             edge_margin=self.edge_margin, edge_pad=self.edge_pad)
