@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from conftest import box, cyl, make_scene
 from hypothesis import given, settings
@@ -70,7 +71,31 @@ def test_endgame_reads_only_the_observation_and_never_covers_a_revealed_target(s
     if a is not None:
         assert predict(obs, a).target_mask.sum() >= obs.target_mask.sum()
         assert 1 <= len(pol.last_scores) <= 4
-        assert all(0.0 <= x <= 1.0 for x in pol.last_scores)
+        # NaN: a push that could no longer beat REVEAL's choice by the margin
+        assert all(0.0 <= x <= 1.0 for x in pol.last_scores if x == x)
+
+
+def test_scores_cut_short_only_what_cannot_beat_reveals_choice():
+    scene = generate_scene(8, 11, max_visible=0.6)
+    obs = render(scene).without_truth()
+    perc = ExactPerception()
+    pol = Endgame(poses=10**6, samples=6, later=0.5, margin=0.05)
+    pol.reset(perc)
+    perc.update(obs)
+    table, poses = pol.surviving(obs)
+    views, actions = pol.feasible(obs)
+    head = pol.order(obs, table, poses, actions, views)[:8]
+    full = pol.scores(obs, views, table.poses[poses], head)
+    for keep in (0, 3):
+        cut = pol.scores(obs, views, table.poses[poses], head, keep=keep)
+        done = np.isfinite(cut)
+        assert done[keep] and np.array_equal(cut[done], full[done])
+        assert np.all(full[~done] < full[keep] + pol.margin)
+        # the push the rule takes is the same
+        best = int(np.argmax(np.where(done, cut, -np.inf)))
+        assert (full.max() >= full[keep] + pol.margin) == (cut[best] >= cut[keep] + pol.margin)
+        if full.max() >= full[keep] + pol.margin:
+            assert best == int(np.argmax(full))
 
 
 def test_no_feasible_push_is_none_not_an_error():

@@ -118,7 +118,7 @@ class Body:
         cx, cy = self.center
         return replace(self, center=(cx + dx, cy + dy))
 
-    @property
+    @cached_property
     def position(self) -> tuple[float, float]:
         """Reference point: the centre, or a prism's vertex mean."""
         if self.kind == "prism":

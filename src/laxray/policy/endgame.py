@@ -146,25 +146,54 @@ class Endgame(Reveal):
         return out
 
     def scores(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
-               actions: list[Action], weights: np.ndarray | None = None) -> np.ndarray:
+               actions: list[Action], weights: np.ndarray | None = None,
+               keep: int | None = None) -> np.ndarray:
         """Mean score of each push over the imagined scenes (the module's description), the
         targets drawn from ``poses`` in proportion to ``weights`` (default: uniformly); zeros
-        when no scene could be imagined."""
+        when no scene could be imagined.
+
+        ``keep``: the index of REVEAL's own choice. It is scored in full first, and every
+        other push only as far as it can still score ``margin`` above it (the planner is not
+        run on the remaining scenes of a push once that is out of reach): such a push gets
+        NaN. Which push :meth:`choose` takes is the same as with every score in full.
+        """
         scenes = decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
                                  self.depth_factor, weights)
         out = np.zeros(len(actions))
         if not scenes:
             return out
-        for s in scenes:
-            for k, a in enumerate(actions):
-                after, _ = push(s, None, a.direction, a.distance, blade=self._blade,
-                                start=a.start)
-                if visible_fraction(after) >= self.success:
-                    out[k] += 1.0
-                elif self.later > 0 and plan(after, self.success, self.depth, self.budget,
-                                             blade=self._blade) is not None:
-                    out[k] += self.later
-        return out / len(scenes)
+        n = len(scenes)
+        # what each push leaves in each scene; True where it reveals the target
+        after = [[push(s, None, a.direction, a.distance, blade=self._blade, start=a.start)[0]
+                  for s in scenes] for a in actions]
+        shown = np.array([[visible_fraction(x) >= self.success for x in row] for row in after])
+        plans: list[dict[tuple, bool]] = [{} for _ in scenes]  # per scene: layout -> a way
+
+        def way(k: int, j: int) -> bool:
+            key = tuple(b.position for b in after[k][j].bodies)  # pushes only translate
+            if key not in plans[j]:
+                plans[j][key] = plan(after[k][j], self.success, self.depth, self.budget,
+                                     blade=self._blade) is not None
+            return plans[j][key]
+
+        # the most each push can still add from scene j on: 1 per reveal, later per other
+        rest = np.where(shown, 1.0, self.later)[:, ::-1].cumsum(axis=1)[:, ::-1]
+        need = -np.inf
+        for k in ([] if keep is None else [keep]) + [i for i in range(len(actions)) if i != keep]:
+            total = 0.0
+            for j in range(n):
+                if shown[k, j]:
+                    total += 1.0
+                elif self.later > 0:
+                    if way(k, j):
+                        total += self.later
+                    elif j + 1 < n and (total + rest[k, j + 1]) / n < need - 1e-9:
+                        total = np.nan  # it cannot score margin above REVEAL's choice now
+                        break
+            out[k] = total / n
+            if k == keep:
+                need = out[k] + self.margin
+        return out
 
     def choose(self, obs: Observation, belief: Belief, actions: list[Action],
                views: list[BodyView]) -> Action | None:
@@ -172,27 +201,32 @@ class Endgame(Reveal):
         that scores best on the imagined scenes when it beats REVEAL's by ``margin``."""
         table, poses = self.surviving(obs)
         actions = self.unlooped(obs, actions)
-        ranked, order, _ = self.risk_order(obs, table, poses, actions, views)
-        self._step += 1
-        self.last_scores = []
-        if not ranked:
-            return None
-        choice = ranked[order[0]][3]  # REVEAL's
-        if not 0 < len(poses) <= self.poses:
-            return choice
-        extra = self.end_options(obs, views, actions)
-        if extra:
-            ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)
+        self._memo = {}  # the ordinary pushes' predictions and values serve both rankings
+        try:
+            ranked, order, _ = self.risk_order(obs, table, poses, actions, views)
+            self._step += 1
+            self.last_scores = []
+            if not ranked:
+                return None
+            choice = ranked[order[0]][3]  # REVEAL's
+            if not 0 < len(poses) <= self.poses:
+                return choice
+            extra = self.end_options(obs, views, actions)
+            if extra:
+                ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)
+        finally:
+            self._memo = None
         head = [ranked[i][3] for i in order[: self.top]]
         if not self.score:
             return head[0]
         if choice not in head:
             head = [choice, *head[: self.top - 1]]
         weights = None if self._weights is None else self._weights[poses]
-        score = self.scores(obs, views, table.poses[poses], head, weights)
+        mine = head.index(choice)
+        score = self.scores(obs, views, table.poses[poses], head, weights, keep=mine)
         self.last_scores = score.tolist()
-        best = int(np.argmax(score))  # the first of equals: REVEAL's order
-        if score[best] < score[head.index(choice)] + self.margin:
+        best = int(np.argmax(np.nan_to_num(score, nan=-np.inf)))  # the first of equals
+        if score[best] < score[mine] + self.margin:
             return choice
         return head[best]
 

@@ -322,6 +322,9 @@ class Reveal(Policy):
         self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
         self._states: list[tuple[np.ndarray, np.ndarray, Action]] = []  # frame, poses, push
         self._state: tuple[np.ndarray, np.ndarray] | None = None  # the current decision's
+        # what :meth:`ranked` worked out per push, kept while a subclass ranks several sets
+        # of pushes from one frame (None: nothing kept)
+        self._memo: dict | None = None
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """:meth:`Policy.feasible`, after taking the frame into the background memory (with
@@ -431,23 +434,34 @@ class Reveal(Policy):
     def _scored(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                 actions: list[Action], views: list[BodyView], fallback: bool = False,
                 background: np.ndarray | None = None, outcomes: bool = False,
+                memo: dict | None = None,
                 ) -> list[tuple[float, float, Action, Observation, np.ndarray]]:
         """``(R, expected share, action, prediction, revealed)`` per push, best first.
 
         Pushes that would cover the visible target more are left out; with ``fallback`` they
         are what is returned when every push would. ``background``: the remembered depth
         behind ``obs`` the predictions fill vacated pixels with. ``outcomes``: a push already
-        made from this layout is predicted by the frame that followed it.
+        made from this layout is predicted by the frame that followed it. ``memo``: each push's
+        prediction and score, reused and filled in (the same frame, poses and background).
         """
         by_label = {v.label: v for v in views}
         out, covering = [], []
         for a in actions:
-            pred = self.predicted(obs, a, by_label, background, outcomes)
+            if memo is not None and a in memo:
+                pred, scored = memo[a][:2]
+            else:
+                pred, scored = self.predicted(obs, a, by_label, background, outcomes), None
+                if memo is not None:
+                    memo[a] = (pred, None)
             if covers_target(obs, pred):
                 if fallback:
                     covering.append((a, pred))
                 continue
-            out.append(self._score(obs, table, poses, a, pred, by_label))
+            if scored is None:
+                scored = self._score(obs, table, poses, a, pred, by_label)
+                if memo is not None:
+                    memo[a] = (pred, scored)
+            out.append(scored)
         if not out:
             out = [self._score(obs, table, poses, a, pred, by_label) for a, pred in covering]
         out.sort(key=lambda s: (-s[0], -s[1], -s[2].distance, s[2].label, s[2].direction))
@@ -534,14 +548,20 @@ class Reveal(Policy):
             self._weights[poses] = pose_weights(table.poses[poses], obs.target_size, views,
                                                 self.prior_depth, self.prior_floor)
         bg = self.behind(obs)
+        memo = self._memo
         scored = self._scored(obs, table, poses, actions, views, fallback=self.last_resort,
-                              background=bg, outcomes=self.experience)
+                              background=bg, outcomes=self.experience, memo=memo)
         out = []
         for i, (r, soft, a, pred, revealed) in enumerate(scored):
             later = 0.0
             if self.horizon > 1 and r < 1.0 - 1e-12 and i < 2 * self.beam:
-                later = self._value(pred, table, poses[~revealed], self.horizon - 1,
-                                    self._carried(bg, obs, pred))
+                if memo is not None and ("later", a) in memo:
+                    later = memo["later", a]
+                else:
+                    later = self._value(pred, table, poses[~revealed], self.horizon - 1,
+                                        self._carried(bg, obs, pred))
+                    if memo is not None:
+                        memo["later", a] = later
             out.append((r + self.discount * (1.0 - r) * later, r, soft, a))
         # stable: among equal keys the order of _scored (longer push first) stands
         out.sort(key=lambda t: t[:3], reverse=True)

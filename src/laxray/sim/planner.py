@@ -27,7 +27,7 @@ class OraclePush:
 
 
 def _key(scene: Scene) -> tuple:
-    return tuple((round(b.position[0], 3), round(b.position[1], 3)) for b in scene.bodies)
+    return tuple((round(x, 3), round(y, 3)) for x, y in (b.position for b in scene.bodies))
 
 
 def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 20000,
