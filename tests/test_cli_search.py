@@ -13,6 +13,7 @@ import pytest
 from laxray import load_scene
 from laxray.cli import main
 from laxray.cli.common import MAX_GRID_POSES
+from laxray.policy.base import DEFAULT_POLICY
 from laxray.viz import OCCUPANCY_DPI, OCCUPANCY_FIGSIZE
 
 #: Seeds of the easy two-occluder scenes DAR is expected to solve.
@@ -123,7 +124,7 @@ def test_search_json(work: Path, capsys: pytest.CaptureFixture) -> None:
     assert isinstance(record["success"], bool)
     assert record["steps"] == len(record["actions"]) == len(record["records"])
     assert record["steps"] <= 4
-    assert record["policy"] == "reveal" and record["perception"] == "exact"  # the default
+    assert record["policy"] == DEFAULT_POLICY and record["perception"] == "exact"  # the default
     for a in record["actions"]:
         assert a["direction"] in ("left", "right") and a["distance"] > 0
     assert files(work) == {"scene.json"}  # the scene is searched, not changed
@@ -132,7 +133,7 @@ def test_search_json(work: Path, capsys: pytest.CaptureFixture) -> None:
 def test_search_summary(work: Path, capsys: pytest.CaptureFixture) -> None:
     assert main(["search", str(work / "scene.json")]) == 0
     text = capsys.readouterr().out
-    assert "policy reveal" in text and "start:" in text
+    assert f"policy {DEFAULT_POLICY}" in text and "start:" in text
     assert "success: yes" in text
     assert "step 1: body " in text
     for word in ("moved", "visible", "entropy", "decided in"):

@@ -171,19 +171,21 @@ def test_variants_run():
         assert ep.steps <= 3 and ep.end in ("revealed", "budget", "no-action")
 
 
-def test_default_is_reveal_everywhere(tmp_path, capsys):
+def test_the_default_is_the_same_policy_everywhere(tmp_path, capsys):
     from laxray.bench import DEFAULT_POLICIES, ResultStore
     from laxray.cli import main
     from laxray.policy import available
+    from laxray.policy.base import DEFAULT_POLICY
 
-    assert make_policy("default").name == "reveal" and "default" in available()
-    assert "reveal" in DEFAULT_POLICIES
+    assert DEFAULT_POLICY == "endgame"
+    assert make_policy("default").name == DEFAULT_POLICY and "default" in available()
+    assert "reveal" in DEFAULT_POLICIES and DEFAULT_POLICY in DEFAULT_POLICIES
     out = tmp_path / "b"
     argv = ["benchmark", "--policies", "default", "--counts", "2", "--scenes", "1", "--out",
             str(out), "--workers", "1", "--no-progress"]
     assert main(argv) == 0
-    assert "| occluders | reveal |" in capsys.readouterr().out
-    assert [r["policy"] for r in ResultStore(out).records()] == ["reveal"]
+    assert f"| occluders | {DEFAULT_POLICY} |" in capsys.readouterr().out
+    assert [r["policy"] for r in ResultStore(out).records()] == [DEFAULT_POLICY]
 
 
 def test_a_non_square_target_is_enumerated_at_the_squares_rotation_step():

@@ -25,9 +25,9 @@ import numpy as np
 from .store import ResultStore, episode_key
 
 PAPER_POLICIES = ("uniform", "dar", "der-1", "der-2", "der-3")
-#: What ``laxray benchmark`` runs by default: the paper's five, the best policy here, and the
-#: oracle.
-DEFAULT_POLICIES = (*PAPER_POLICIES, "reveal", "oracle")
+#: What ``laxray benchmark`` runs by default: the paper's five, REVEAL, the best policy here
+#: (``endgame``, :data:`laxray.policy.base.DEFAULT_POLICY`), and the oracle.
+DEFAULT_POLICIES = (*PAPER_POLICIES, "reveal", "endgame", "oracle")
 PAPER_COUNTS = (2, 4, 6, 8)
 PAPER_SCENES = 200
 QUICK_SCENES = 25

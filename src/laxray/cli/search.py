@@ -188,9 +188,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                     "actions, records, end, ...). The scene file is not changed.")
     p.add_argument("scene", metavar="SCENE.json", help="scene file to search")
     p.add_argument("--policy", type=policy_arg, default="default", metavar="NAME",
-                   help="default (the best policy here: reveal), reveal or reveal-N (its "
-                        "lookahead N >= 1), foresight, endgame (docs/foresight.md, "
-                        "docs/endgame.md), or the paper's uniform, dar, der-N for any N >= 1 "
+                   help="default (the best policy here: endgame, docs/endgame.md), reveal or "
+                        "reveal-N (its lookahead N >= 1), foresight (docs/foresight.md), or the "
+                        "paper's uniform, dar, der-N for any N >= 1 "
                         "(der-1, der-2, der-3, ...; the lookahead's cost grows quickly with N)")
     add_perception_options(p)
     p.add_argument("--fusion", choices=("min", "poses"), default="min",
@@ -219,8 +219,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                     "push. The scene file is not changed.")
     p.add_argument("scene", metavar="SCENE.json", help="scene file to search")
     p.add_argument("--policy", type=policy_arg, default="default", metavar="NAME",
-                   help="default (reveal), reveal-N, or the paper's uniform, dar, der-N "
-                        "(as in laxray search)")
+                   help="default (endgame), reveal, reveal-N, foresight, or the paper's "
+                        "uniform, dar, der-N (as in laxray search)")
     add_perception_options(p)
     add_noise_options(p)
     add_world_options(p)

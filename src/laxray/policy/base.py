@@ -118,12 +118,13 @@ def available() -> list[str]:
 
 
 #: The policy ``"default"`` names: the best this toolkit has (see docs/results.md).
-DEFAULT_POLICY = "reveal"
+DEFAULT_POLICY = "endgame"
 
 
 def make_policy(name: str | Policy, **kwargs: Any) -> Policy:
     """A policy by name: ``uniform``, ``dar``, ``der-<n>`` (the paper's ``der-1``, ``der-2``,
-    ``der-3``), ``reveal``, ``reveal-<n>``, or ``default`` (:data:`DEFAULT_POLICY`)."""
+    ``der-3``), ``reveal``, ``reveal-<n>``, ``foresight``, ``endgame``, or ``default``
+    (:data:`DEFAULT_POLICY`)."""
     if isinstance(name, Policy):
         return name
     key = str(name).lower()
