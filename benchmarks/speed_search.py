@@ -10,7 +10,8 @@ per camera and cached, and its build is reported apart). Decision times are the 
 every decision of full searches (at most 10 pushes) with each policy on the same scenes; the
 longest decision is printed with each policy's wall time.
 Targets from the project's issues: occupancy <= 5 ms; median decision DAR <= 20 ms,
-DER-1 <= 50 ms, DER-2 <= 0.3 s, DER-3 <= 2 s, REVEAL <= 1 s.
+DER-1 <= 50 ms, DER-2 <= 0.3 s, DER-3 <= 2 s, REVEAL <= 1 s, ENDGAME (the default) <= 0.5 s
+with its longest decision <= 3 s (issue 16).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from laxray.perception.occupancy import ExactOccupancy, pose_table
 from laxray.search import search
 
 TARGETS = {"occupancy": 0.005, "uniform": 0.020, "dar": 0.020, "der-1": 0.050, "der-2": 0.3,
-           "der-3": 2.0, "reveal": 1.0}
+           "der-3": 2.0, "reveal": 1.0, "endgame": 0.5}
 
 
 def machine() -> str:
