@@ -216,3 +216,74 @@ def test_a_bad_state_file_is_named(content, frame: Path, tmp_path: Path,
     assert err.startswith(f"laxray: error: state {state}: not a laxray plan state")
     assert "--reset" in err and "allow_pickle" not in err and "Traceback" not in err
     assert state.read_bytes() == before  # left as it was
+
+
+def _same_push(result: dict, action) -> bool:
+    return (result["status"] == "push" and result["direction"] == action.direction
+            and math.isclose(result["distance"], action.distance, abs_tol=1e-12)
+            and np.allclose(result["start"]["shelf"][:2], action.start, atol=1e-12))
+
+
+@pytest.mark.parametrize("policy", ["reveal", "endgame", "uniform"])
+def test_the_state_file_carries_the_policys_memory(policy: str, tmp_path: Path) -> None:
+    """A search planned one call at a time, the state through a file between calls, pushes as
+    the same policy kept in one process does from the same frames."""
+    from laxray.perception.factory import make_perception
+    from laxray.perception.frame import frame_observation
+    from laxray.policy.base import make_policy
+
+    scene = generate_scene(8, 27)  # one that takes several pushes
+    perc = make_perception("exact", allow_missing=True)
+    kept = make_policy(policy)
+    kept.reset(perc)
+    belief = None
+    path = tmp_path / "state.npz"
+    pushes = 0
+    for step in range(1, 7):
+        obs = render(scene)
+        state = PlanState.load(path) if path.exists() else None
+        result, new = plan_step(obs.depth, obs.rgb, obs.camera, obs.shelf, obs.target_size,
+                                policy=policy, state=state)
+        new.save(path)
+        seen = frame_observation(obs.depth, obs.rgb, obs.camera, obs.shelf, obs.target_size,
+                                 noise=PRIMESENSE.effective_sigma)
+        belief = perc.update(seen, belief)
+        if result["status"] != "push":
+            break
+        action = kept.decide(seen, belief)
+        assert _same_push(result, action), step
+        pushes += 1
+        if policy != "uniform":  # what makes the state more than the history p'
+            assert "alive" in new.policy_arrays
+            assert len(new.policy_meta.get("loops", [])) == step
+        scene, _ = push(scene, None, action.direction, action.distance, start=action.start)
+    assert pushes >= 2
+
+
+def test_a_state_of_another_policy_is_refused(frame: Path, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture) -> None:
+    state = tmp_path / "state.npz"
+    _run(_plan(frame, "--policy", "dar", state=state), capsys)
+    before = state.read_bytes()
+    assert main(_plan(frame, "--policy", "reveal", state=state)) == 2
+    err = capsys.readouterr().err
+    assert "built with the dar policy, not reveal" in err and "--reset" in err
+    assert state.read_bytes() == before
+
+
+def test_a_version_1_state_is_read(frame: Path, tmp_path: Path,
+                                   capsys: pytest.CaptureFixture) -> None:
+    """States written before the policy's memory was kept whole (version 1) still load."""
+    state = tmp_path / "state.npz"
+    _run(_plan(frame, "--policy", "der-2", state=state), capsys)
+    with np.load(state) as z:
+        arrays = {k: z[k] for k in z.files if not k.startswith("policy_")}
+    meta = json.loads(str(arrays["meta"]))
+    pm = meta.pop("policy_state")
+    meta.pop("policy_arrays")
+    meta.update(version=1, last=pm["last"], blocked=pm["blocked"])
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(state, **arrays)
+    loaded = PlanState.load(state)
+    assert loaded.policy == "der-2" and loaded.policy_meta["last"] == pm["last"]
+    assert _run(_plan(frame, "--policy", "der-2", state=state), capsys)["step"] == 2

@@ -49,9 +49,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    default=list(TARGET_SIZE),
                    help="target box: width across, depth into the shelf, height, metres "
                         "(default the paper's 0.07 m cube)")
-    p.add_argument("--policy", type=policy_arg, default="der-2", metavar="NAME",
-                   help="der-2 (default, the paper's best on its robot), dar, der-N, uniform, "
-                        "reveal, default")
+    p.add_argument("--policy", type=policy_arg, default="default", metavar="NAME",
+                   help="default (endgame, this toolkit's best), reveal, der-2 (the paper's "
+                        "best on its robot), dar, der-N, uniform")
     add_perception_options(p)
     p.add_argument("--state", required=True, metavar="STATE.npz",
                    help="the history p' between calls: read if it exists (unless --reset), "

@@ -74,6 +74,39 @@ class Policy:
         """Pick one of ``actions`` (all feasible and not known to fail)."""
         raise NotImplementedError
 
+    def episode_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """What this policy carries from one decision to the next in an episode, to keep
+        between processes (``laxray plan`` writes it into its state file).
+
+        Returns
+        -------
+        meta : dict
+            JSON-friendly values: here ``last`` (the last push and its body's extent, or None)
+            and ``blocked`` (the pushes known to fail, ``[direction, x, y]``).
+        arrays : dict of str to numpy.ndarray
+            Arrays (none here; subclasses add theirs).
+
+        Raises
+        ------
+        ValueError
+            When the policy keeps something that cannot be written this way (the message
+            names it).
+        """
+        last = getattr(self, "_last", None)
+        meta = {"last": None if last is None else
+                {"action": last[0].to_dict(), "x_min": float(last[1]), "x_max": float(last[2])},
+                "blocked": [[d, float(x), float(y)] for d, x, y in getattr(self, "_blocked", [])]}
+        return meta, {}
+
+    def restore_episode(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        """Take up an episode where :meth:`episode_state` left it (after :meth:`reset`);
+        missing keys leave the fresh episode's values."""
+        last = meta.get("last")
+        if last is not None:
+            self._last = (Action.from_dict(last["action"]), float(last["x_min"]),
+                          float(last["x_max"]))
+        self._blocked = [(str(d), float(x), float(y)) for d, x, y in meta.get("blocked", [])]
+
     def _learn(self, views: list[BodyView]) -> None:
         if self._last is None:
             return

@@ -44,11 +44,11 @@ from ..sim.physics import push
 from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
-from .hypotheses import decision_scenes, model_blade
+from .hypotheses import StepSeeded, decision_scenes, model_blade
 from .reveal import Reveal
 
 
-class Endgame(Reveal):
+class Endgame(StepSeeded, Reveal):
     """REVEAL, with its last pushes widened and chosen on imagined scenes.
 
     Parameters

@@ -34,11 +34,11 @@ from ..sim.physics import push
 from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
-from .hypotheses import decision_scenes, model_blade
+from .hypotheses import StepSeeded, decision_scenes, model_blade
 from .reveal import Reveal
 
 
-class Foresight(Reveal):
+class Foresight(StepSeeded, Reveal):
     """REVEAL vetted on imagined scenes.
 
     Parameters

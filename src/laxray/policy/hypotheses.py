@@ -20,6 +20,8 @@ hypotheses are only as good as the observation and the depth prior.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..geometry import box_vertices, convex_hull, gap
@@ -27,6 +29,26 @@ from ..observation import Observation
 from ..scene import Body, Scene
 from ..sim.physics import Blade
 from .actions import BladeSpec, BodyView
+
+
+class StepSeeded:
+    """Mixin of the policies whose imagined scenes are seeded by the decision count
+    (``self._step``, set by their ``reset``): it keeps the count in the episode state
+    (:meth:`laxray.policy.base.Policy.episode_state`). Put it before the policy class."""
+
+    _step: int
+
+    def episode_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """The policy's episode state, and the decision count (``step``)."""
+        meta, arrays = super().episode_state()  # type: ignore[misc]
+        meta["step"] = int(self._step)
+        return meta, arrays
+
+    def restore_episode(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        """The policy's own restore, and the decision count."""
+        super().restore_episode(meta, arrays)  # type: ignore[misc]
+        self._step = int(meta.get("step", 0))
+
 
 #: Grid (metres) the seen points are snapped to before their hull is taken.
 SNAP = 0.002

@@ -66,6 +66,7 @@ targets in FOSS and three more of 200 in MuJoCo (docs/robustness.md).
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -325,6 +326,40 @@ class Reveal(Policy):
         # what :meth:`ranked` worked out per push, kept while a subclass ranks several sets
         # of pushes from one frame (None: nothing kept)
         self._memo: dict | None = None
+
+    def episode_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """:meth:`Policy.episode_state`, and the poses that survived every view so far
+        (``alive``) and, with ``break_loops``, the states pushes were made from
+        (``loop_depth``, ``loop_alive`` and ``meta["loops"]``, the pushes).
+
+        Raises
+        ------
+        ValueError
+            With ``background_memory`` or ``experience``, which keep whole frames and the
+            bodies seen in them.
+        """
+        if self.background_memory or self.experience:
+            raise ValueError(f"{self.name} with background_memory or experience keeps frames "
+                             "that cannot be saved between calls")
+        meta, arrays = super().episode_state()
+        if self._alive is not None:
+            arrays["alive"] = np.asarray(self._alive, bool)
+        if self._states:
+            arrays["loop_depth"] = np.stack([d for d, _, _ in self._states])
+            arrays["loop_alive"] = np.stack([live for _, live, _ in self._states])
+            meta["loops"] = [a.to_dict() for _, _, a in self._states]
+        return meta, arrays
+
+    def restore_episode(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        """:meth:`Policy.restore_episode`, and the surviving poses and the loop states."""
+        super().restore_episode(meta, arrays)
+        if "alive" in arrays:
+            self._alive = np.asarray(arrays["alive"], bool)
+        loops = meta.get("loops", [])
+        if loops:
+            depth, alive = arrays["loop_depth"], arrays["loop_alive"]
+            self._states = [(np.asarray(depth[i], np.float32), np.asarray(alive[i], bool),
+                             Action.from_dict(a)) for i, a in enumerate(loops)]
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """:meth:`Policy.feasible`, after taking the frame into the background memory (with

@@ -6,6 +6,8 @@ the episode like the learned one; it does not use the perception pipeline at all
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..observation import Observation
@@ -25,6 +27,19 @@ class Uniform(Policy):
         """Forget the episode's history."""
         super().reset(perception)
         self._fused: np.ndarray | None = None
+
+    def episode_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """:meth:`Policy.episode_state`, and the fused uniform distribution (``fused``)."""
+        meta, arrays = super().episode_state()
+        if self._fused is not None:
+            arrays["fused"] = np.asarray(self._fused)
+        return meta, arrays
+
+    def restore_episode(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
+        """:meth:`Policy.restore_episode`, and the fused distribution."""
+        super().restore_episode(meta, arrays)
+        if "fused" in arrays:
+            self._fused = np.asarray(arrays["fused"], float)
 
     def uniform_P(self, obs: Observation) -> np.ndarray:  # noqa: N802
         """This step's fused uniform ``P``."""

@@ -41,9 +41,13 @@ from .sensor import PRIMESENSE
 
 __all__ = ["PlanError", "PlanState", "plan_step", "waypoints"]
 
-STATE_VERSION = 1
+STATE_VERSION = 2
+#: Versions :meth:`PlanState.load` reads (1: the policy's memory was ``last`` and ``blocked``).
+READABLE_VERSIONS = (1, 2)
 #: The blade the policies plan with (:class:`laxray.policy.actions.BladeSpec` defaults).
 DEFAULT_BLADE = BladeSpec()
+#: Prefix of the policy's arrays in ``state.npz``.
+_POLICY = "policy_"
 
 
 class PlanError(ValueError):
@@ -69,32 +73,34 @@ class PlanState:
         :func:`camera_fingerprint` of the frames it was built from.
     perception, policy : str
         What built it.
-    last : dict or None
-        The policy's last push and the pushed body's extent (to notice a push that moved
-        nothing, and not offer it again).
-    blocked : list
-        Pushes known to fail: ``[direction, x, y]``.
+    policy_meta, policy_arrays : dict
+        What the policy carries from one decision to the next
+        (:meth:`laxray.policy.base.Policy.episode_state`): for every policy its last push and
+        the pushed body's extent (``last``, to notice a push that moved nothing, and not offer
+        it again) and the pushes known to fail (``blocked``); for ``reveal`` and ``endgame``
+        also the poses that survived every view and the states pushes were made from.
     """
 
     belief: Belief
     fingerprint: str
     perception: str
     policy: str
-    last: dict[str, Any] | None = None
-    blocked: list[list[Any]] = field(default_factory=list)
+    policy_meta: dict[str, Any] = field(default_factory=dict)
+    policy_arrays: dict[str, np.ndarray] = field(default_factory=dict)
 
     def to_bytes(self) -> bytes:
         """The ``state.npz`` form."""
         b = self.belief
         meta = {"version": STATE_VERSION, "fingerprint": self.fingerprint,
                 "perception": self.perception, "policy": self.policy, "step": b.step,
-                "fusion": b.fusion, "scale": b.scale, "last": self.last,
-                "blocked": self.blocked}
+                "fusion": b.fusion, "scale": b.scale, "policy_state": self.policy_meta,
+                "policy_arrays": sorted(self.policy_arrays)}
         buf = io.BytesIO()
         np.savez_compressed(buf, p=b.p, fused=b.fused,
                             alive=b.alive if b.alive is not None else np.zeros(0, bool),
                             has_alive=np.array(b.alive is not None),
-                            meta=np.array(json.dumps(meta)))
+                            meta=np.array(json.dumps(meta)),
+                            **{_POLICY + k: np.asarray(v) for k, v in self.policy_arrays.items()})
         return buf.getvalue()
 
     def save(self, path: str | os.PathLike) -> None:
@@ -110,6 +116,7 @@ class PlanState:
                 meta = json.loads(str(z["meta"]))
                 alive = z["alive"] if bool(z["has_alive"]) else None
                 arrays = z["p"], z["fused"]
+                policy_arrays = {k[len(_POLICY):]: z[k] for k in z.files if k.startswith(_POLICY)}
         except OSError as exc:
             raise PlanError(f"state {p}: cannot read it ({exc.strerror or exc})") from None
         except KeyError as exc:
@@ -118,12 +125,22 @@ class PlanState:
         except Exception:  # noqa: BLE001 - any damage: a bad zip, pickled objects, bad JSON
             raise PlanError(f"state {p}: not a laxray plan state (a damaged or foreign file); "
                             "use --reset to start over") from None
-        if not isinstance(meta, dict) or meta.get("version") != STATE_VERSION:
+        if not isinstance(meta, dict) or meta.get("version") not in READABLE_VERSIONS:
             raise PlanError(f"state {p}: unknown state version; use --reset to start over")
-        belief = Belief.from_fused(arrays[0], arrays[1], alive, meta["fusion"], meta["step"],
-                                   meta["scale"])
-        return cls(belief, meta["fingerprint"], meta["perception"], meta["policy"],
-                   meta["last"], meta["blocked"])
+        try:
+            belief = Belief.from_fused(arrays[0], arrays[1], alive, meta["fusion"], meta["step"],
+                                       meta["scale"])
+            if meta["version"] == 1:
+                policy_meta = {"last": meta["last"], "blocked": meta["blocked"]}
+            else:
+                policy_meta = meta["policy_state"]
+                if set(meta["policy_arrays"]) != set(policy_arrays):
+                    raise KeyError("policy_arrays")
+            return cls(belief, meta["fingerprint"], meta["perception"], meta["policy"],
+                       dict(policy_meta), policy_arrays)
+        except (KeyError, TypeError, ValueError):
+            raise PlanError(f"state {p}: not a laxray plan state (its contents are incomplete); "
+                            "use --reset to start over") from None
 
 
 def _transform(m: np.ndarray, p: np.ndarray) -> list[float]:
@@ -169,7 +186,7 @@ def _visible_estimate(obs, table, mask_pixels: int) -> float | None:
 
 
 def plan_step(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
-              target_size: tuple[float, float, float], *, policy: str = "der-2",
+              target_size: tuple[float, float, float], *, policy: str = "default",
               perception: str = "exact", state: PlanState | None = None,
               base_from_camera: np.ndarray | None = None, noise: float | None = None,
               colour: TargetColour | None = None, target_visible: bool = False,
@@ -191,7 +208,7 @@ def plan_step(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
     target_size : tuple of float
         ``(sx, sy, height)`` of the target, metres.
     policy : str
-        A policy name (``der-2``, ``dar``, ``reveal``, ...).
+        A policy name (``default``, i.e. ``endgame``; ``reveal``, ``der-2``, ``dar``, ...).
     perception : str
         ``exact`` or ``learned`` (missing readings count as unknown either way).
     state : PlanState, optional
@@ -264,10 +281,11 @@ def plan_step(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
     pol = make_policy(policy)
     pol.reset(perc)
     if state is not None:
-        pol._blocked = [tuple(b) for b in state.blocked]  # the policy's memory of failed pushes
-        if state.last is not None:
-            pol._last = (Action.from_dict(state.last["action"]), float(state.last["x_min"]),
-                         float(state.last["x_max"]))
+        if state.policy != pol.name:
+            raise PlanError(f"the state was built with the {state.policy} policy, not "
+                            f"{pol.name}: its memory of the search is that policy's (use "
+                            "--reset to start over)")
+        pol.restore_episode(state.policy_meta, state.policy_arrays)
     belief = perc.update(obs, None if state is None else state.belief)
     table = pose_table(camera, shelf, ts)
     estimate = _visible_estimate(obs, table, n_target)
@@ -283,12 +301,11 @@ def plan_step(depth: np.ndarray, rgb: np.ndarray, camera: Camera, shelf: Shelf,
     else:
         action = pol.decide(obs, belief)
         result["status"] = "push" if action is not None else "no-push"
-    last = getattr(pol, "_last", None)
-    new_state = PlanState(
-        belief, fp, perception, pol.name,
-        None if last is None or action is None else
-        {"action": last[0].to_dict(), "x_min": last[1], "x_max": last[2]},
-        [list(b) for b in getattr(pol, "_blocked", [])])
+    try:
+        policy_meta, policy_arrays = pol.episode_state()
+    except ValueError as exc:
+        raise PlanError(f"policy {pol.name}: {exc}") from None
+    new_state = PlanState(belief, fp, perception, pol.name, policy_meta, policy_arrays)
     if action is None:
         return result, new_state
     w2c = np.asarray(camera.world_to_camera)
