@@ -353,3 +353,22 @@ def test_a_mujoco_benchmark_runs_in_a_worker_pool(tmp_path: Path) -> None:
         assert r["world_params"]["name"] == "mujoco" and r["world_params"]["friction"] == 0.3
         assert len(r["physics"]) == r["steps"]
     assert "- world: mujoco (friction 0.3)" in (out / "table.md").read_text()
+
+
+def test_mujoco_releases_never_mix_in_one_folder(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import laxray.bench as bench
+    from laxray.bench import check_folder
+
+    spec = "mujoco:friction=0.3"
+    rec = {"policy": "dar", "perception": "exact", "fusion": "min", "occluders": 2,
+           "index": 0, "scene_seed": 1, "max_steps": 10, "success_at": 0.9, "world": spec,
+           "success": True, "steps": 1, "world_params": {"name": "mujoco", "mujoco": "4.0.1"}}
+    ResultStore(tmp_path).append(rec)
+    monkeypatch.setattr(bench, "installed_mujoco", lambda: "4.0.1")
+    check_folder(tmp_path, spec)  # the same release: fine
+    monkeypatch.setattr(bench, "installed_mujoco", lambda: "4.2.0")
+    with pytest.raises(ValueError, match=r"mujoco 4\.0\.1, and this environment has mujoco "
+                                         r"4\.2\.0.*give another --out"):
+        check_folder(tmp_path, spec)
+    check_folder(tmp_path / "new", spec)  # an empty folder: fine

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
 import platform
 import time
@@ -55,16 +56,28 @@ def kind_label(world: str, condition: str = "") -> str:
     return f"{label}, condition {condition}" if condition else label
 
 
+def installed_mujoco() -> str | None:
+    """The version of the installed ``mujoco`` package (None: not installed)."""
+    try:
+        return importlib.metadata.version("mujoco")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
 def check_folder(out: str | os.PathLike, world: str, condition: str = "") -> None:
     """Refuse a result folder that holds episodes of another world than ``world`` or another
     condition than ``condition`` (``""``: the paper's scenes), as :func:`.store.run_key`
-    tells them apart."""
+    tells them apart; for a MuJoCo world, also one whose episodes ran on another mujoco
+    release than the installed one (a release can change single searches)."""
     path = Path(out) / EPISODES
     if not path.exists():
         return
     condition = get_condition(condition).key
-    others = {run_key(r) for r in ResultStore(out).records()} - {(world, condition)}
+    records = list(ResultStore(out).records())
+    others = {run_key(r) for r in records} - {(world, condition)}
     if not others:
+        if world.partition(":")[0] == "mujoco":
+            _check_mujoco_release(out, records)
         return
     held = "; ".join(kind_label(w, c) for w, c in sorted(others))
     if any(w != world for w, _ in others):
@@ -74,6 +87,18 @@ def check_folder(out: str | os.PathLike, world: str, condition: str = "") -> Non
                 f"condition {get_condition(condition).name}")
     raise ValueError(f"{out} holds episodes of {what} go in a folder of their own: give "
                      "another --out")
+
+
+def _check_mujoco_release(out: str | os.PathLike, records: list[dict]) -> None:
+    have = installed_mujoco()
+    seen = {str(r.get("world_params", {}).get("mujoco")) for r in records
+            if r.get("world_params", {}).get("mujoco")}
+    if have is None or not seen - {have}:
+        return
+    raise ValueError(f"{out} holds episodes run on mujoco {', '.join(sorted(seen))}, and this "
+                     f"environment has mujoco {have}: a MuJoCo release can change single "
+                     "searches, so its episodes go in a folder of their own: give another "
+                     "--out (or install the release the folder was made with)")
 
 
 @dataclass
