@@ -73,11 +73,17 @@ def check_folder(out: str | os.PathLike, world: str, condition: str = "") -> Non
     if not path.exists():
         return
     condition = get_condition(condition).key
-    records = list(ResultStore(out).records())
-    others = {run_key(r) for r in records} - {(world, condition)}
+    kinds: set[tuple[str, str]] = set()
+    releases: set[str] = set()  # the mujoco releases the episodes ran on
+    for r in ResultStore(out).records():
+        kinds.add(run_key(r))
+        release = (r.get("world_params") or {}).get("mujoco")
+        if release:
+            releases.add(str(release))
+    others = kinds - {(world, condition)}
     if not others:
         if world.partition(":")[0] == "mujoco":
-            _check_mujoco_release(out, records)
+            _check_mujoco_release(out, releases)
         return
     held = "; ".join(kind_label(w, c) for w, c in sorted(others))
     if any(w != world for w, _ in others):
@@ -89,10 +95,8 @@ def check_folder(out: str | os.PathLike, world: str, condition: str = "") -> Non
                      "another --out")
 
 
-def _check_mujoco_release(out: str | os.PathLike, records: list[dict]) -> None:
+def _check_mujoco_release(out: str | os.PathLike, seen: set[str]) -> None:
     have = installed_mujoco()
-    seen = {str(r.get("world_params", {}).get("mujoco")) for r in records
-            if r.get("world_params", {}).get("mujoco")}
     if have is None or not seen - {have}:
         return
     raise ValueError(f"{out} holds episodes run on mujoco {', '.join(sorted(seen))}, and this "
