@@ -118,3 +118,31 @@ def test_no_feasible_push_is_none_not_an_error():
 
 def test_the_default_policy_is_registered():
     assert make_policy("default").name == DEFAULT_POLICY
+
+
+def test_a_hidden_body_stands_only_where_the_view_leaves_it_hidden():
+    scene = generate_scene(6, 3)
+    obs = render(scene).without_truth()
+    views = body_views(obs)
+    pol = Foresight()
+    pol.reset(ExactPerception())
+    table, alive = pol.surviving(obs)
+    poses = table.poses[alive]
+    hidden = table.poses[np.flatnonzero(pol._view_keep)]
+    im = Imagination(obs, views)
+    plain = im.scenes(poses, 16, np.random.default_rng(1))
+    scenes = im.scenes(poses, 16, np.random.default_rng(1), hidden=hidden, hidden_share=1.0)
+    # a drawn hidden pose that overlaps the target or a seen body is left out
+    extra = [s for s in scenes if len(s.occluders) == len(views) + 1]
+    assert len(extra) >= 2
+    for s in extra:
+        h = next(b for b in s.occluders if b.id not in {v.label for v in views})
+        assert np.min(np.abs(hidden[:, :2] - np.array(h.center)).sum(axis=1)) < 1e-9
+        assert [o for o in overlaps(s) if o[2] > 0.003] == []
+        # the camera still sees what it saw: the hidden body is not in view
+        d0, d1 = obs.depth, render(s).depth
+        both = np.isfinite(d0) & np.isfinite(d1)
+        assert np.mean(np.abs(d0[both] - d1[both]) < 0.005) > 0.97
+    # without hidden bodies asked for, the draws are those of before
+    again = im.scenes(poses, 16, np.random.default_rng(1), hidden=hidden, hidden_share=0.0)
+    assert [s.target.center for s in again] == [s.target.center for s in plain]

@@ -16,6 +16,7 @@ import numpy as np
 from ..observation import Observation
 from ..perception.belief import Belief, Perception
 from .actions import Action, BodyView, body_views, candidates
+from .stops import StopMemory
 
 _REGISTRY: dict[str, Callable[..., Policy]] = {}
 _PATTERNS: list[tuple[re.Pattern, Callable[..., Policy]]] = []
@@ -27,12 +28,17 @@ class Policy:
     Subclasses set ``name`` and implement :meth:`choose` (pick one of the feasible pushes). A
     policy never sees the scene. The base class remembers what its last push did: when the
     pushed body barely moved (something unseen held it, or it was already against a wall),
-    pushes from the same place in the same direction are not offered again this episode.
+    pushes from the same place in the same direction are not offered again this episode. With
+    ``stop_memory`` (off here; REVEAL's ``stops``) it also keeps every body that a push left
+    short of its plan, and offers no push that would move one of them further the same way
+    while it stands where it stopped (:class:`~laxray.policy.stops.StopMemory`).
     """
 
     name = "policy"
     #: A push that moved its body less than this share of the planned distance failed.
     stuck_share = 0.3
+    #: Keep the bodies pushes left short of their plan (:mod:`laxray.policy.stops`).
+    stop_memory = False
 
     def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode; ``perception`` is what the search loop perceives with (policies
@@ -40,6 +46,7 @@ class Policy:
         self.perception = perception
         self._last: tuple[Action, float, float] | None = None
         self._blocked: list[tuple[str, float, float]] = []
+        self._stops = StopMemory() if self.stop_memory else None
 
     def decide(self, obs: Observation, belief: Belief) -> Action | None:
         """The next push, or None when no push is possible."""
@@ -58,12 +65,14 @@ class Policy:
         what the last push did (call once per step, before choosing)."""
         views = body_views(obs)
         self._learn(views)
-        return views, [a for a in self.options(obs, views) if not self._is_blocked(a)]
+        return views, [a for a in self.options(obs, views) if not self._is_blocked(a, views)]
 
     def remember(self, action: Action, views: list[BodyView]) -> None:
         """Note the push taken, so that the next step can tell whether its body moved."""
         v = next(v for v in views if v.label == action.label)
         self._last = (action, v.x_min, v.x_max)
+        if getattr(self, "_stops", None) is not None:
+            self._stops.before(action, views)
 
     def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
         """The pushes this policy considers: the paper's candidates (override to widen)."""
@@ -81,8 +90,10 @@ class Policy:
         Returns
         -------
         meta : dict
-            JSON-friendly values: here ``last`` (the last push and its body's extent, or None)
-            and ``blocked`` (the pushes known to fail, ``[direction, x, y]``).
+            JSON-friendly values: here ``last`` (the last push and its body's extent, or None),
+            ``blocked`` (the pushes known to fail, ``[direction, x, y]``) and, with
+            ``stop_memory``, ``stops`` (:meth:`StopMemory.state
+            <laxray.policy.stops.StopMemory.state>`).
         arrays : dict of str to numpy.ndarray
             Arrays (none here; subclasses add theirs).
 
@@ -96,6 +107,8 @@ class Policy:
         meta = {"last": None if last is None else
                 {"action": last[0].to_dict(), "x_min": float(last[1]), "x_max": float(last[2])},
                 "blocked": [[d, float(x), float(y)] for d, x, y in getattr(self, "_blocked", [])]}
+        if getattr(self, "_stops", None) is not None:
+            meta["stops"] = self._stops.state()
         return meta, {}
 
     def restore_episode(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
@@ -106,8 +119,12 @@ class Policy:
             self._last = (Action.from_dict(last["action"]), float(last["x_min"]),
                           float(last["x_max"]))
         self._blocked = [(str(d), float(x), float(y)) for d, x, y in meta.get("blocked", [])]
+        if getattr(self, "_stops", None) is not None:
+            self._stops.restore(meta.get("stops", {}))
 
     def _learn(self, views: list[BodyView]) -> None:
+        if getattr(self, "_stops", None) is not None:
+            self._stops.after(views)
         if self._last is None:
             return
         action, x0, x1 = self._last
@@ -123,9 +140,16 @@ class Policy:
         if moved < self.stuck_share * abs(action.body_shift):
             self._blocked.append((action.direction, *action.start))
 
-    def _is_blocked(self, a: Action, radius: float = 0.02) -> bool:
-        return any(d == a.direction and np.hypot(x - a.start[0], y - a.start[1]) < radius
-                   for d, x, y in self._blocked)
+    def _is_blocked(self, a: Action, views: list[BodyView] | None = None,
+                    radius: float = 0.02) -> bool:
+        """Whether ``a`` is known to fail: made before from about the same place the same
+        way and its body barely moved, or (with ``stop_memory`` and ``views``) it would move a
+        body further the way a push left it stopped."""
+        if any(d == a.direction and np.hypot(x - a.start[0], y - a.start[1]) < radius
+               for d, x, y in self._blocked):
+            return True
+        stops = getattr(self, "_stops", None)
+        return stops is not None and views is not None and stops.blocks(a, views)
 
     def __repr__(self) -> str:
         return f"<policy {self.name}>"

@@ -78,6 +78,9 @@ class Endgame(StepSeeded, Reveal):
     depth_factor : tuple of float
         Range of a body's depth as a multiple of its seen width
         (:class:`~laxray.policy.hypotheses.Imagination`).
+    hidden : float
+        Share of the imagined scenes in which a body the camera does not see (a box of the
+        target's size) stands somewhere the current view leaves hidden.
     seed : int
         Seed of the scenes drawn (with the decision's step).
     blade : BladeSpec, optional
@@ -90,7 +93,8 @@ class Endgame(StepSeeded, Reveal):
                  depth: int = 1, budget: int = 200, margin: float = 0.1,
                  end_insertions: tuple[float, ...] = (0.75, 0.5, 0.2),
                  end_margin: float | None = 0.0, score: bool = True,
-                 depth_factor: tuple[float, float] = (0.7, 1.3), seed: int = 0,
+                 depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
+                 seed: int = 0,
                  blade: BladeSpec | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
         if poses < 0:
@@ -118,6 +122,9 @@ class Endgame(StepSeeded, Reveal):
         self.end_margin = None if end_margin is None else float(end_margin)
         self.score = bool(score)
         self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
+        if not 0.0 <= hidden <= 1.0:
+            raise ValueError(f"hidden must be in [0, 1], got {hidden}")
+        self.hidden = float(hidden)
         self.seed = int(seed)
         self._blade = model_blade(blade)
         self.name = "endgame"
@@ -140,14 +147,14 @@ class Endgame(StepSeeded, Reveal):
             for m in margins:
                 for a in self.options(obs, views, insertions=ins, wall_margin=m):
                     k = _key(a)
-                    if k not in have and not self._is_blocked(a):
+                    if k not in have and not self._is_blocked(a, views):
                         have.add(k)
                         out.append(a)
         return out
 
     def scores(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
                actions: list[Action], weights: np.ndarray | None = None,
-               keep: int | None = None) -> np.ndarray:
+               keep: int | None = None, hidden: np.ndarray | None = None) -> np.ndarray:
         """Mean score of each push over the imagined scenes (the module's description), the
         targets drawn from ``poses`` in proportion to ``weights`` (default: uniformly); zeros
         when no scene could be imagined.
@@ -158,7 +165,7 @@ class Endgame(StepSeeded, Reveal):
         NaN. Which push :meth:`choose` takes is the same as with every score in full.
         """
         scenes = decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
-                                 self.depth_factor, weights)
+                                 self.depth_factor, weights, hidden, self.hidden)
         out = np.zeros(len(actions))
         if not scenes:
             return out
@@ -223,7 +230,11 @@ class Endgame(StepSeeded, Reveal):
             head = [choice, *head[: self.top - 1]]
         weights = None if self._weights is None else self._weights[poses]
         mine = head.index(choice)
-        score = self.scores(obs, views, table.poses[poses], head, weights, keep=mine)
+        hidden = None
+        if self.hidden > 0 and getattr(self, "_view_keep", None) is not None:
+            hidden = table.poses[np.flatnonzero(self._view_keep)]
+        score = self.scores(obs, views, table.poses[poses], head, weights, keep=mine,
+                            hidden=hidden)
         self.last_scores = score.tolist()
         best = int(np.argmax(np.nan_to_num(score, nan=-np.inf)))  # the first of equals
         if score[best] < score[mine] + self.margin:

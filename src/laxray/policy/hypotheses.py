@@ -120,9 +120,12 @@ class Imagination:
         sx, sy, _ = self.obs.target_size
         return box_vertices((float(pose[0]), float(pose[1])), (sx, sy), float(pose[2]))
 
-    def scene(self, pose: np.ndarray, rng: np.random.Generator) -> Scene | None:
+    def scene(self, pose: np.ndarray, rng: np.random.Generator,
+              hidden: np.ndarray | None = None) -> Scene | None:
         """One scene with the target at ``pose`` and body depths drawn from ``rng``; None when
-        the pose overlaps a seen body."""
+        the pose overlaps a seen body. ``hidden``: a pose ``(x, y, yaw)`` at which a body the
+        camera does not see stands (a box of the target's size), left out where it overlaps
+        the target or a seen body."""
         target = self.target_footprint(pose)
         if not _clear(target, self.fronts, self.tol):
             return None
@@ -131,6 +134,13 @@ class Imagination:
         # deepest first: a body's back is kept clear of the bodies behind it and the target
         order = sorted(range(len(self.outlines)), key=lambda i: -self.outlines[i][1])
         placed: list[np.ndarray] = [target]
+        extra = None
+        if hidden is not None:
+            extra = self.target_footprint(hidden)
+            if _clear(extra, self.fronts + [target], self.tol):
+                placed.append(extra)
+            else:
+                extra = None
         hulls: dict[int, np.ndarray] = {}
         for i in order:
             xy, y_front, _ = self.outlines[i]
@@ -152,15 +162,22 @@ class Imagination:
             bodies.append(Body(self.labels[i], "prism", max(height, 0.01),
                                footprint=tuple((float(x), float(y)) for x, y in hull)))
         sx, sy, th = self.obs.target_size
+        if extra is not None:
+            bodies.append(Body(self.target_id + 1, "box", float(th),
+                               center=(float(hidden[0]), float(hidden[1])),
+                               size=(float(sx), float(sy)), yaw=float(hidden[2])))
         bodies.append(Body(self.target_id, "box", float(th), center=(float(pose[0]),
                                                                      float(pose[1])),
                            size=(float(sx), float(sy)), yaw=float(pose[2])))
         return Scene(self.obs.shelf, self.obs.camera, tuple(bodies), self.target_id)
 
     def scenes(self, poses: np.ndarray, n: int, rng: np.random.Generator,
-               tries: int = 3, weights: np.ndarray | None = None) -> list[Scene]:
+               tries: int = 3, weights: np.ndarray | None = None,
+               hidden: np.ndarray | None = None, hidden_share: float = 0.0) -> list[Scene]:
         """Up to ``n`` scenes, targets drawn from ``poses`` (``(k, 3)``) with replacement
-        (each draw tried ``tries`` times), uniformly or in proportion to ``weights``."""
+        (each draw tried ``tries`` times), uniformly or in proportion to ``weights``; in a
+        ``hidden_share`` of them, a body the camera does not see stands at a pose drawn from
+        ``hidden`` (the poses at which a box of the target's size would not be seen now)."""
         out: list[Scene] = []
         if len(poses) == 0:
             return out
@@ -171,7 +188,11 @@ class Imagination:
         for _ in range(n):
             for _ in range(tries):
                 k = rng.integers(len(poses)) if p is None else rng.choice(len(poses), p=p)
-                s = self.scene(poses[k], rng)
+                h = None
+                if hidden is not None and len(hidden) and hidden_share > 0 \
+                        and rng.random() < hidden_share:
+                    h = hidden[rng.integers(len(hidden))]
+                s = self.scene(poses[k], rng, h)
                 if s is not None:
                     out.append(s)
                     break
@@ -186,9 +207,11 @@ def model_blade(spec: BladeSpec | None = None) -> Blade:
 
 def decision_scenes(obs: Observation, views: list[BodyView], poses: np.ndarray, n: int,
                     seed: int, step: int, depth_factor: tuple[float, float] = (0.7, 1.3),
-                    weights: np.ndarray | None = None) -> list[Scene]:
+                    weights: np.ndarray | None = None, hidden: np.ndarray | None = None,
+                    hidden_share: float = 0.0) -> list[Scene]:
     """Up to ``n`` scenes imagined for one decision (:meth:`Imagination.scenes`), from a
     generator seeded by ``seed`` and the decision's ``step``, so that a seeded search repeats
     exactly."""
     rng = np.random.default_rng([seed, step])
-    return Imagination(obs, views, depth_factor).scenes(poses, n, rng, weights=weights)
+    return Imagination(obs, views, depth_factor).scenes(poses, n, rng, weights=weights,
+                                                        hidden=hidden, hidden_share=hidden_share)

@@ -60,7 +60,10 @@ gave (``experience``) and valuing the lookahead's last level less the learned ri
 the wide targets"). So is a prior over the target's poses (``pose_prior``:
 :func:`~laxray.policy.pose_prior.pose_weights`, a pose less likely where a seen body probably
 reaches back to it): on the four design seeds of nine conditions it found four fewer of 3,600
-targets in FOSS and three more of 200 in MuJoCo (docs/robustness.md).
+targets in FOSS and three more of 200 in MuJoCo (docs/robustness.md). So is a memory of the
+bodies a push left short of its plan (``stops``: :class:`~laxray.policy.stops.StopMemory`),
+which found 387 and 371 where the default found 387 and 373 on the design seeds of ``paper``
+and ``held-out-shapes`` (docs/endgame.md, "Tried on 2026-12-19 (2)").
 """
 
 from __future__ import annotations
@@ -219,6 +222,13 @@ class Reveal(Policy):
     prior_depth, prior_floor : tuple of float, float
         With ``pose_prior``: the range of a body's depth as a multiple of its seen width, and
         the weight of a pose a seen body surely reaches.
+    stops : bool
+        Keep every body a push left clearly short of its plan (something unseen stopped it:
+        the hidden target, a hidden body, a wall met sooner than its seen extent said), and
+        offer no push that would move it further the same way while it stands where it
+        stopped (:class:`~laxray.policy.stops.StopMemory`): such a push is stopped again and
+        spends the budget on nothing. False: only a push from about the same place, whose
+        body barely moved, is not offered again (the base policy's rule).
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -244,7 +254,7 @@ class Reveal(Policy):
                  blade_pad: float = 0.0, break_loops: bool = True,
                  edge_margin: float = 0.0, edge_pad: float = 0.0, max_group: int = 3,
                  pose_prior: bool = False, prior_depth: tuple[float, float] = (0.7, 1.3),
-                 prior_floor: float = 0.1,
+                 prior_floor: float = 0.1, stops: bool = False,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -297,6 +307,7 @@ class Reveal(Policy):
         self.pose_prior = bool(pose_prior)
         self.prior_depth = (float(prior_depth[0]), float(prior_depth[1]))
         self.prior_floor = float(prior_floor)
+        self.stop_memory = bool(stops)
         self._weights: np.ndarray | None = None
         self._experience = Experience()
         self.collisions = collisions
@@ -454,6 +465,7 @@ class Reveal(Policy):
         else:
             table = occ.table(obs)
         keep = occ.consistency(obs, table).keep
+        self._view_keep = keep  # the poses the current view alone leaves open
         if not self.memory or self._alive is None or len(self._alive) != len(keep):
             alive = keep
         else:
