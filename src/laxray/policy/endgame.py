@@ -40,6 +40,7 @@ import numpy as np
 from ..observation import Observation
 from ..perception.belief import Belief, Perception
 from ..render import visible_fraction
+from ..scene import Scene
 from ..sim.physics import push
 from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
@@ -152,6 +153,16 @@ class Endgame(StepSeeded, Reveal):
                         out.append(a)
         return out
 
+    def imagine(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
+                weights: np.ndarray | None = None,
+                hidden: np.ndarray | None = None) -> list[Scene]:
+        """The scenes a decision's pushes are scored on (:func:`~laxray.policy.hypotheses.
+        decision_scenes`, ``samples`` of them, seeded by ``seed`` and the step): targets drawn
+        from ``poses`` in proportion to ``weights``, a hidden body at one of ``hidden`` in a
+        ``hidden`` share of them."""
+        return decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
+                               self.depth_factor, weights, hidden, self.hidden)
+
     def scores(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
                actions: list[Action], weights: np.ndarray | None = None,
                keep: int | None = None, hidden: np.ndarray | None = None) -> np.ndarray:
@@ -164,8 +175,7 @@ class Endgame(StepSeeded, Reveal):
         run on the remaining scenes of a push once that is out of reach): such a push gets
         NaN. Which push :meth:`choose` takes is the same as with every score in full.
         """
-        scenes = decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
-                                 self.depth_factor, weights, hidden, self.hidden)
+        scenes = self.imagine(obs, views, poses, weights, hidden)
         out = np.zeros(len(actions))
         if not scenes:
             return out
