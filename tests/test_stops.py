@@ -7,7 +7,7 @@ import json
 from conftest import box, make_scene
 
 from laxray import push, render
-from laxray.policy import make_policy
+from laxray.policy import candidates, make_policy
 from laxray.policy.actions import Action, body_views
 from laxray.policy.stops import StopMemory
 
@@ -22,10 +22,7 @@ def _scene():
 
 def _right_of_1(obs, policy=None):
     views = body_views(obs)
-    acts = policy.options(obs, views) if policy is not None else None
-    if acts is None:
-        from laxray.policy import candidates
-        acts = candidates(obs, views=views)
+    acts = policy.options(obs, views) if policy is not None else candidates(obs, views=views)
     return views, [a for a in acts if 1 in (a.label, *a.group) and a.direction == "right"
                    and dict(a.planned_moves).get(1, 0.0) > 0]
 
@@ -64,7 +61,6 @@ def test_a_push_that_goes_as_planned_is_not_kept():
     s = make_scene([box(1, -0.1, 0.3), box(2, 0.2, 0.5, h=0.07)], target_id=2)
     obs = render(s).without_truth()
     views = body_views(obs)
-    from laxray.policy import candidates
     a = next(a for a in candidates(obs, views=views) if a.label == 1 and a.direction == "right")
     s2, r = push(s, None, a.direction, a.distance, start=a.start)
     assert r.stopped_by == "completed"
