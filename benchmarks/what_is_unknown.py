@@ -30,6 +30,7 @@ import multiprocessing
 import shlex
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 from speed_search import machine
@@ -39,7 +40,7 @@ from laxray.bench.runner import scene_seed
 from laxray.policy.endgame import Endgame
 from laxray.policy.hypotheses import Imagination
 from laxray.robot.sensor import sensor_model
-from laxray.scene import Body, Scene
+from laxray.scene import Scene
 from laxray.search import search
 from laxray.sim.physics import overlaps
 from laxray.sim.world import FossWorld
@@ -54,11 +55,11 @@ class Knowing(Endgame):
         super().__init__(**kw)
         self.world, self.knows = world, knows
 
-    def imagine(self, obs, views, poses, weights=None, hidden=None):
+    def imagine(self, obs, views, poses, weights=None, hidden_poses=None):
         if self.knows == "imagined":
-            return super().imagine(obs, views, poses, weights, hidden)
+            return super().imagine(obs, views, poses, weights, hidden_poses)
         truth = self.world.scene
-        target = truth.body(truth.target_id)
+        target = truth.target
         true_pose = np.array([[target.center[0], target.center[1], target.yaw]])
         rng = np.random.default_rng([self.seed, self._step])
         if self.knows == "true scene":
@@ -73,8 +74,7 @@ class Knowing(Endgame):
                 break
             x, y, yaw = poses[rng.integers(len(poses)) if p is None else
                               rng.choice(len(poses), p=p)]
-            moved = Body(target.id, target.kind, target.height, center=(float(x), float(y)),
-                         size=target.size, yaw=float(yaw), color=target.color)
+            moved = replace(target, center=(float(x), float(y)), yaw=float(yaw))
             bodies = tuple(moved if b.id == target.id else b for b in truth.bodies)
             s = Scene(truth.shelf, truth.camera, bodies, truth.target_id)
             if not [o for o in overlaps(s) if o[2] > 0.002]:

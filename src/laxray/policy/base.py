@@ -39,6 +39,8 @@ class Policy:
     stuck_share = 0.3
     #: Keep the bodies pushes left short of their plan (:mod:`laxray.policy.stops`).
     stop_memory = False
+    #: That memory, in an episode with ``stop_memory`` (None without).
+    _stops: StopMemory | None = None
 
     def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode; ``perception`` is what the search loop perceives with (policies
@@ -71,7 +73,7 @@ class Policy:
         """Note the push taken, so that the next step can tell whether its body moved."""
         v = next(v for v in views if v.label == action.label)
         self._last = (action, v.x_min, v.x_max)
-        if getattr(self, "_stops", None) is not None:
+        if self._stops is not None:
             self._stops.before(action, views)
 
     def options(self, obs: Observation, views: list[BodyView]) -> list[Action]:
@@ -107,7 +109,7 @@ class Policy:
         meta = {"last": None if last is None else
                 {"action": last[0].to_dict(), "x_min": float(last[1]), "x_max": float(last[2])},
                 "blocked": [[d, float(x), float(y)] for d, x, y in getattr(self, "_blocked", [])]}
-        if getattr(self, "_stops", None) is not None:
+        if self._stops is not None:
             meta["stops"] = self._stops.state()
         return meta, {}
 
@@ -119,11 +121,11 @@ class Policy:
             self._last = (Action.from_dict(last["action"]), float(last["x_min"]),
                           float(last["x_max"]))
         self._blocked = [(str(d), float(x), float(y)) for d, x, y in meta.get("blocked", [])]
-        if getattr(self, "_stops", None) is not None:
+        if self._stops is not None:
             self._stops.restore(meta.get("stops", {}))
 
     def _learn(self, views: list[BodyView]) -> None:
-        if getattr(self, "_stops", None) is not None:
+        if self._stops is not None:
             self._stops.after(views)
         if self._last is None:
             return
@@ -140,16 +142,14 @@ class Policy:
         if moved < self.stuck_share * abs(action.body_shift):
             self._blocked.append((action.direction, *action.start))
 
-    def _is_blocked(self, a: Action, views: list[BodyView] | None = None,
-                    radius: float = 0.02) -> bool:
+    def _is_blocked(self, a: Action, views: list[BodyView], radius: float = 0.02) -> bool:
         """Whether ``a`` is known to fail: made before from about the same place the same
-        way and its body barely moved, or (with ``stop_memory`` and ``views``) it would move a
-        body further the way a push left it stopped."""
+        way and its body barely moved, or (with ``stop_memory``) it would move a body of
+        ``views`` further the way a push left it stopped."""
         if any(d == a.direction and np.hypot(x - a.start[0], y - a.start[1]) < radius
                for d, x, y in self._blocked):
             return True
-        stops = getattr(self, "_stops", None)
-        return stops is not None and views is not None and stops.blocks(a, views)
+        return self._stops is not None and self._stops.blocks(a, views)
 
     def __repr__(self) -> str:
         return f"<policy {self.name}>"

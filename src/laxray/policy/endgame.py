@@ -155,17 +155,18 @@ class Endgame(StepSeeded, Reveal):
 
     def imagine(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
                 weights: np.ndarray | None = None,
-                hidden: np.ndarray | None = None) -> list[Scene]:
+                hidden_poses: np.ndarray | None = None) -> list[Scene]:
         """The scenes a decision's pushes are scored on (:func:`~laxray.policy.hypotheses.
         decision_scenes`, ``samples`` of them, seeded by ``seed`` and the step): targets drawn
-        from ``poses`` in proportion to ``weights``, a hidden body at one of ``hidden`` in a
-        ``hidden`` share of them."""
+        from ``poses`` in proportion to ``weights``, a hidden body at one of ``hidden_poses``
+        in a ``hidden`` share of them."""
         return decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
-                               self.depth_factor, weights, hidden, self.hidden)
+                               self.depth_factor, weights, hidden_poses, self.hidden)
 
     def scores(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
                actions: list[Action], weights: np.ndarray | None = None,
-               keep: int | None = None, hidden: np.ndarray | None = None) -> np.ndarray:
+               keep: int | None = None,
+               hidden_poses: np.ndarray | None = None) -> np.ndarray:
         """Mean score of each push over the imagined scenes (the module's description), the
         targets drawn from ``poses`` in proportion to ``weights`` (default: uniformly); zeros
         when no scene could be imagined.
@@ -175,7 +176,7 @@ class Endgame(StepSeeded, Reveal):
         run on the remaining scenes of a push once that is out of reach): such a push gets
         NaN. Which push :meth:`choose` takes is the same as with every score in full.
         """
-        scenes = self.imagine(obs, views, poses, weights, hidden)
+        scenes = self.imagine(obs, views, poses, weights, hidden_poses)
         out = np.zeros(len(actions))
         if not scenes:
             return out
@@ -240,11 +241,10 @@ class Endgame(StepSeeded, Reveal):
             head = [choice, *head[: self.top - 1]]
         weights = None if self._weights is None else self._weights[poses]
         mine = head.index(choice)
-        hidden = None
-        if self.hidden > 0 and getattr(self, "_view_keep", None) is not None:
-            hidden = table.poses[np.flatnonzero(self._view_keep)]
+        # where a body could stand unseen: the poses the current view alone leaves open
+        hidden = table.poses[np.flatnonzero(self._view_keep)] if self.hidden > 0 else None
         score = self.scores(obs, views, table.poses[poses], head, weights, keep=mine,
-                            hidden=hidden)
+                            hidden_poses=hidden)
         self.last_scores = score.tolist()
         best = int(np.argmax(np.nan_to_num(score, nan=-np.inf)))  # the first of equals
         if score[best] < score[mine] + self.margin:
