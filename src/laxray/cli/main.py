@@ -1,12 +1,12 @@
 """The ``laxray`` command: its parser and :func:`main`, which turns every failure into one line.
 
 Each command family lives in its own module of this package (:mod:`.scene`, :mod:`.search`,
-:mod:`.plan`, :mod:`.bench`, :mod:`.learn`, :mod:`.train_risk`), built on the argument types and
-output-file helpers of :mod:`.common`. Every command checks its arguments and its output folder
-before doing any work, writes each output through a temporary file in the same folder and a
-rename (a failure leaves the old file or none, never half a file), and reports a bad argument or
-a bad input as one line ``laxray: error: <message>`` on stderr with exit status 2, never as a
-traceback; Ctrl-C ends it with one line and exit status 130.
+:mod:`.plan`, :mod:`.bench`, :mod:`.learn`, :mod:`.train_risk`, :mod:`.train_pose`), built on
+the argument types and output-file helpers of :mod:`.common`. Every command checks its arguments
+and its output folder before doing any work, writes each output through a temporary file in the
+same folder and a rename (a failure leaves the old file or none, never half a file), and reports
+a bad argument or a bad input as one line ``laxray: error: <message>`` on stderr with exit
+status 2, never as a traceback; Ctrl-C ends it with one line and exit status 130.
 
 Run ``laxray --help`` or ``laxray COMMAND --help`` for the options.
 """
@@ -18,7 +18,7 @@ import io
 import os
 import sys
 
-from . import bench, learn, plan, scene, search, suite, train_risk
+from . import bench, learn, plan, scene, search, suite, train_pose, train_risk
 from .common import EXIT_USAGE, CLIError, Parser, UsageError
 
 
@@ -44,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_parser(sub)
     learn.add_train_parsers(sub)
     train_risk.add_parser(sub)
+    train_pose.add_parser(sub)
     return parser
 
 
@@ -77,7 +78,7 @@ def _main(argv: list[str] | None) -> int:
         sys.stderr.write(parser.format_usage())
         print("laxray: error: no command given; choose one of scene, render, push, demo, "
               "occupancy, search, show, plan, benchmark, suite, dataset, train, "
-              "evaluate, train-risk "
+              "evaluate, train-risk, train-pose "
               "(laxray --help tells more)", file=sys.stderr)
         return EXIT_USAGE
     try:

@@ -49,6 +49,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--hidden", type=int, default=0, metavar="N",
                    help="hidden tanh units: fit a network of one hidden layer instead of a "
                         "logistic regression (default 0: the regression, as shipped)")
+    p.add_argument("--learned-poses", action="store_true",
+                   help="search with reveal's learned pose weights and its risk features "
+                        "weighted by them: a model for Reveal(learned_poses=True) (the "
+                        "shipped risk-poses.json)")
     p.add_argument("--workers", type=positive_int_arg, default=None, metavar="N",
                    help="worker processes (default: all cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -73,7 +77,8 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
         raise CLIError(f"--hidden must be 0 or more units, got {args.hidden}")
     try:
         spec = RiskSpec(tuple(args.seeds), tuple(args.counts), args.scenes, args.top,
-                        args.depth, conditions=tuple(args.conditions))
+                        args.depth, conditions=tuple(args.conditions),
+                        learned_poses=args.learned_poses)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     bar = None
@@ -98,5 +103,6 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     print(f"wrote {out}: {m['rows']} pushes labelled ({m['lost']} lost) from "
           f"{len(spec.jobs())} scenes; held-out AUC "
           f"{'n/a (one seed)' if held is None else f'{held:.3f}'}")
-    print(f"use it: Reveal(risk_model={str(out)!r}) (laxray.policy.reveal)")
+    poses = "learned_poses=True, " if args.learned_poses else ""
+    print(f"use it: Reveal({poses}risk_model={str(out)!r}) (laxray.policy.reveal)")
     return 0

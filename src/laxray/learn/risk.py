@@ -59,6 +59,9 @@ class RiskSpec:
         Named conditions whose scenes are searched (:mod:`laxray.bench.conditions`), each with
         ``scenes`` scenes per seed and count: noiseless FOSS conditions only (a sensor model
         or another world does not change what the labels are made of).
+    learned_poses : bool
+        Search with ``reveal``'s learned pose weights and its risk features weighted by them
+        (``Reveal(learned_poses=True, weighted_risk=True)``), for a model that policy uses.
     """
 
     seeds: tuple[int, ...] = DEFAULT_SEEDS
@@ -70,6 +73,7 @@ class RiskSpec:
     max_steps: int = 10
     success: float = 0.9
     conditions: tuple[str, ...] = (PAPER,)
+    learned_poses: bool = False
 
     def __post_init__(self) -> None:
         if not self.seeds or not self.counts:
@@ -111,7 +115,8 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
     """
     condition, seed, count, index = job
     scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
-    policy = Reveal(risk=0.0)
+    policy = Reveal(risk=0.0, learned_poses=spec.learned_poses,
+                    weighted_risk=spec.learned_poses)
     policy.reset(ExactPerception())
     rows, lost = [], []
     for _ in range(spec.max_steps):

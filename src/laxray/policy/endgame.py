@@ -261,3 +261,10 @@ def _key(a: Action) -> tuple:
 @register("endgame")
 def _endgame(**kwargs) -> Policy:
     return Endgame(**kwargs)
+
+
+@register("posterior")
+def _posterior(**kwargs) -> Policy:
+    pol = Endgame(**{"learned_poses": True, **kwargs})
+    pol.name = "posterior"
+    return pol

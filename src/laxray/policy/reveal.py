@@ -83,6 +83,7 @@ from .dar import covers_target
 from .experience import Experience, same_layout
 from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
 from .options import push_options
+from .pose_model import PoseModel, shipped_pose_model
 from .pose_prior import pose_weights
 from .risk import RiskModel, push_features, shipped_risk_model
 from .sweeps import _collisions, push_sweep
@@ -229,6 +230,21 @@ class Reveal(Policy):
         stopped (:class:`~laxray.policy.stops.StopMemory`): such a push is stopped again and
         spends the budget on nothing. False: only a push from about the same place, whose
         body barely moved, is not offered again (the base policy's rule).
+    learned_poses : bool
+        Weigh the surviving poses by the learned pose model
+        (:class:`~laxray.policy.pose_model.PoseModel`: how the view hides each pose, fitted on
+        FOSS searches whose target is known) instead of taking them as equally likely, in
+        every reveal share of the value (it takes the place of ``pose_prior``).
+    weighted_risk : bool, optional
+        Weigh the risk model's pose shares (``hit_seen``, ``hit_guess``, ``visible_now``) by
+        the pose weights as well (default: with ``learned_poses``). With ``learned_poses``
+        and no ``risk_model`` given, the risk model is the one fitted so
+        (:func:`~laxray.policy.risk.shipped_risk_model`).
+    pose_temper : float
+        With ``learned_poses``: the power, in (0, 1], the learned weights are raised to (1: as
+        fitted; less flattens them).
+    pose_model : PoseModel or path, optional
+        The pose model (default: the shipped one, loaded when first needed).
     risk_top : int
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
@@ -254,7 +270,9 @@ class Reveal(Policy):
                  blade_pad: float = 0.0, break_loops: bool = True,
                  edge_margin: float = 0.0, edge_pad: float = 0.0, max_group: int = 3,
                  pose_prior: bool = False, prior_depth: tuple[float, float] = (0.7, 1.3),
-                 prior_floor: float = 0.1, stops: bool = False,
+                 prior_floor: float = 0.1, stops: bool = False, learned_poses: bool = False,
+                 weighted_risk: bool | None = None, pose_temper: float = 1.0,
+                 pose_model: PoseModel | str | os.PathLike | None = None,
                  risk_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
@@ -308,6 +326,13 @@ class Reveal(Policy):
         self.prior_depth = (float(prior_depth[0]), float(prior_depth[1]))
         self.prior_floor = float(prior_floor)
         self.stop_memory = bool(stops)
+        self.learned_poses = bool(learned_poses)
+        self.weighted_risk = bool(learned_poses if weighted_risk is None else weighted_risk)
+        if not 0.0 < pose_temper <= 1.0:
+            raise ValueError(f"pose_temper must be in (0, 1], got {pose_temper}")
+        self.pose_temper = float(pose_temper)
+        self._pose_model = (PoseModel.load(pose_model) if isinstance(pose_model, str | os.PathLike)
+                            else pose_model)
         self._weights: np.ndarray | None = None
         self._experience = Experience()
         self.collisions = collisions
@@ -319,10 +344,18 @@ class Reveal(Policy):
 
     @property
     def risk_model(self) -> RiskModel:
-        """The learned risk model (the shipped one unless another was given)."""
+        """The learned risk model (the shipped one for this policy's pose weights unless
+        another was given)."""
         if self._risk_model is None:
-            self._risk_model = shipped_risk_model()
+            self._risk_model = shipped_risk_model(self.learned_poses)
         return self._risk_model
+
+    @property
+    def pose_model(self) -> PoseModel:
+        """The learned pose model (the shipped one unless another was given)."""
+        if self._pose_model is None:
+            self._pose_model = shipped_pose_model()
+        return self._pose_model
 
     def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode."""
@@ -590,7 +623,11 @@ class Reveal(Policy):
         would cover the visible target more are ranked when no other is left.
         """
         self._weights = None
-        if self.pose_prior and len(poses):
+        if self.learned_poses and len(poses):
+            self._weights = np.zeros(len(table))
+            self._weights[poses] = self.pose_model.weights_of(obs, table, poses,
+                                                              views) ** self.pose_temper
+        elif self.pose_prior and len(poses):
             self._weights = np.zeros(len(table))
             self._weights[poses] = pose_weights(table.poses[poses], obs.target_size, views,
                                                 self.prior_depth, self.prior_floor)
@@ -627,13 +664,17 @@ class Reveal(Policy):
         """:func:`~laxray.policy.risk.push_features` of the first ``top`` pushes of ``ranked``
         (default ``risk_top``), with the surviving poses' visible share in ``obs``."""
         visible_now = 0.0
+        w = (self._weights[poses] if self.weighted_risk and self._weights is not None
+             else None)
         if len(poses):
-            visible_now = float(_visible_shares(
+            shares = _visible_shares(
                 table.index, table.depth, table.start, poses,
                 np.ascontiguousarray(obs.depth, np.float32).ravel(), self.depth_tol,
-                _NOWHERE).mean())
+                _NOWHERE)
+            visible_now = (float(shares.mean()) if w is None or w.sum() <= 0
+                           else float(w @ shares) / float(w.sum()))
         return push_features(obs, table, poses, views, ranked, visible_now,
-                             top=self.risk_top if top is None else top)
+                             top=self.risk_top if top is None else top, weights=w)
 
     def risk_order(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                    actions: list[Action], views: list[BodyView],

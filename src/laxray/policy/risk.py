@@ -53,7 +53,8 @@ FEATURES = (
 
 def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
                   views: list[BodyView], ranked: list[tuple[float, float, float, Action]],
-                  visible_now: float, top: int | None = None) -> np.ndarray:
+                  visible_now: float, top: int | None = None,
+                  weights: np.ndarray | None = None) -> np.ndarray:
     """The :data:`FEATURES` of each push of ``ranked``.
 
     Parameters
@@ -73,6 +74,9 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
         Expected visible share of the surviving poses in ``obs``.
     top : int, optional
         Compute the features of the first ``top`` pushes only (default: all).
+    weights : numpy.ndarray, optional
+        Weight of each surviving pose (aligned with ``poses``) in the ``hit_`` shares
+        (default: the poses equally likely).
 
     Returns
     -------
@@ -84,16 +88,22 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
     hx, hy = obs.target_size[0] / 2, obs.target_size[1] / 2
     best_v = max(r[0] for r in ranked)
     best_r = max(r[1] for r in ranked)
+    w = None
+    if weights is not None and len(poses) and float(np.sum(weights)) > 0:
+        w = np.asarray(weights, float) / float(np.sum(weights))
+
+    def share(hit: np.ndarray) -> float:
+        return float(hit.mean()) if w is None else float(w @ hit)
+
     rows = []
     for v, r, soft, a in ranked[:top]:
         hit_seen = hit_guess = 0.0
         if len(poses):
-            hit_seen = float(_collisions(table.poses, poses, hx, hy,
-                                         push_sweep(obs, a, by)).mean())
+            hit_seen = share(_collisions(table.poses, poses, hx, hy, push_sweep(obs, a, by)))
             moving = _collisions(table.poses, poses, hx, hy, guessed_sweep(obs, a, by))
             standing = _collisions(table.poses, poses, hx, hy,
                                    guessed_sweep(obs, a, by, moved=False))
-            hit_guess = float((moving & ~standing).mean())
+            hit_guess = share(moving & ~standing)
         gaps = [hw - (by[m].x_max + d) if a.direction == "right" else by[m].x_min + d + hw
                 for m, d in a.planned_moves if m in by]
         body = by[a.label]
@@ -210,12 +220,19 @@ class RiskModel:
 
 #: The shipped model (made by ``laxray train-risk`` with its defaults).
 SHIPPED_RISK = Path(__file__).with_name("weights") / "risk.json"
+#: The shipped model for ``Reveal(learned_poses=True)`` (``laxray train-risk --learned-poses``).
+SHIPPED_RISK_POSES = Path(__file__).with_name("weights") / "risk-poses.json"
 
 
-@lru_cache(maxsize=1)
-def shipped_risk_model() -> RiskModel:
-    """The model shipped with the package."""
-    return RiskModel.load(SHIPPED_RISK)
+def shipped_risk_model(learned_poses: bool = False) -> RiskModel:
+    """The model shipped with the package: fitted on ``reveal``'s searches with equal pose
+    weights, or (``learned_poses``) with the learned ones and the features weighted by them."""
+    return _shipped(bool(learned_poses))
+
+
+@lru_cache(maxsize=2)
+def _shipped(learned_poses: bool) -> RiskModel:
+    return RiskModel.load(SHIPPED_RISK_POSES if learned_poses else SHIPPED_RISK)
 
 
 def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int | None = None,

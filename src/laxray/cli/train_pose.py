@@ -1,0 +1,89 @@
+"""The ``laxray train-pose`` command: refit ``reveal``'s learned pose weights."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from .common import CLIError, positive_int_arg, seed_arg
+
+DEFAULT_OUT = "pose.json"
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``train-pose`` to the ``laxray`` subcommands."""
+    from ..learn.pose import DEFAULT_COUNTS, DEFAULT_SEEDS, PoseSpec
+
+    d = PoseSpec()
+    p = sub.add_parser(
+        "train-pose", help="fit reveal's learned pose weights on FOSS searches",
+        description="Search FOSS scenes with reveal; at every decision take the surviving "
+                    "target poses' features (how the view hides each pose) and mark the "
+                    "poses at the true target. Fits a conditional logit over each frame's "
+                    "poses, prints its log gain over equal weights (in sample and "
+                    "leave-one-seed-out) and writes it as JSON, for reveal's pose_model "
+                    "argument. The defaults make the shipped model.")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.json",
+                   help=f"model file to write (default {DEFAULT_OUT})")
+    p.add_argument("--seeds", type=seed_arg, nargs="+", default=list(DEFAULT_SEEDS), metavar="S",
+                   help="root seeds of the scenes (default: "
+                        f"{' '.join(map(str, DEFAULT_SEEDS))})")
+    p.add_argument("--counts", type=positive_int_arg, nargs="+", default=list(DEFAULT_COUNTS),
+                   metavar="N", help="occluder counts (default: "
+                                     f"{' '.join(map(str, DEFAULT_COUNTS))})")
+    p.add_argument("--conditions", nargs="+", default=list(d.conditions), metavar="NAME",
+                   help="named conditions whose scenes are searched, noiseless FOSS ones "
+                        "(default: %(default)s)")
+    p.add_argument("--scenes", type=positive_int_arg, default=d.scenes, metavar="N",
+                   help="scenes per condition, seed and count (default %(default)s)")
+    p.add_argument("--l2", type=float, default=1e-3, help="weight penalty (default 0.001)")
+    p.add_argument("--workers", type=positive_int_arg, default=None, metavar="N",
+                   help="worker processes (default: all cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train_pose)
+    return p
+
+
+def cmd_train_pose(args: argparse.Namespace) -> int:
+    """Search, fit, write, and say how much the model tells over equal weights."""
+    import os
+
+    from ..learn.pose import PoseSpec, train_pose
+
+    out = Path(args.out)
+    if out.is_dir():
+        raise CLIError(f"--out {out} is a folder; give a file name such as {out / 'pose.json'}")
+    if not out.parent.is_dir():
+        raise CLIError(f"--out {out}: folder {out.parent} does not exist")
+    if not (math.isfinite(args.l2) and args.l2 >= 0):
+        raise CLIError(f"--l2 must be a number >= 0, got {args.l2}")
+    try:
+        spec = PoseSpec(tuple(args.seeds), tuple(args.counts), args.scenes,
+                        conditions=tuple(args.conditions))
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(spec.jobs()), unit="scene", desc="train-pose", dynamic_ncols=True)
+    command = (["laxray", *sys.argv[1:]] if sys.argv[1:2] == ["train-pose"]
+               else ["laxray", "train-pose"])
+    try:
+        model = train_pose(spec, workers=args.workers or os.cpu_count() or 1, l2=args.l2,
+                           progress=bar.update if bar else None, command=command)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    model.save(out)
+    m = model.meta
+    held = m["held_out_log_gain"]
+    print(f"wrote {out}: {m['frames']} frames ({m['poses']} poses) from {len(spec.jobs())} "
+          f"scenes; log gain over equal weights {m['log_gain']:.3f} in sample, "
+          f"{'n/a (one seed)' if math.isnan(held) else f'{held:.3f}'} held out")
+    print(f"use it: Reveal(learned_poses=True, pose_model={str(out)!r}) (laxray.policy.reveal)")
+    return 0

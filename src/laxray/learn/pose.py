@@ -1,0 +1,203 @@
+"""Training data for the learned pose weights: the surviving poses of each frame, and which of
+them stand at the true target.
+
+Each FOSS scene (of each named noiseless condition, :mod:`laxray.bench.conditions`) is searched
+with ``reveal`` as it is (uniform pose weights). At every decision the frame's surviving poses
+give one training frame: their :data:`laxray.policy.pose_model.FEATURES` (computed from the
+observation only, as the policy computes them) and a mask of the poses nearest the true
+target (:func:`laxray.policy.pose_model.nearest_mask`). Reading the scene is what makes the
+mask; the policy that uses the fitted model never does.
+"""
+
+from __future__ import annotations
+
+import shlex
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..bench import scene_seed
+from ..bench.conditions import PAPER, get_condition
+from ..perception.belief import ExactPerception
+from ..policy.pose_model import FEATURES, PoseModel, fit_pose_model, nearest_mask, pose_features
+from ..policy.reveal import Reveal
+from ..render import render, visible_fraction
+from ..sim.physics import push
+
+#: The default training scenes: root seeds none of the benchmark, design or check runs use
+#: (the risk model's, :mod:`laxray.learn.risk`).
+DEFAULT_SEEDS = (100, 101, 102, 103, 104, 105)
+DEFAULT_COUNTS = (2, 4, 6, 8)
+
+
+@dataclass(frozen=True)
+class PoseSpec:
+    """What ``laxray train-pose`` searches.
+
+    Attributes
+    ----------
+    seeds : tuple of int
+        Root seeds (scene ``i`` with ``n`` occluders is :func:`laxray.bench.scene_seed`).
+    counts : tuple of int
+        Occluder counts.
+    scenes : int
+        Scenes per condition, seed and count.
+    max_steps : int
+        Push budget of each search.
+    success : float
+        Visible fraction that counts as revealed.
+    conditions : tuple of str
+        Named noiseless FOSS conditions whose scenes are searched.
+    """
+
+    seeds: tuple[int, ...] = DEFAULT_SEEDS
+    counts: tuple[int, ...] = DEFAULT_COUNTS
+    scenes: int = 50
+    max_steps: int = 10
+    success: float = 0.9
+    conditions: tuple[str, ...] = (PAPER,)
+
+    def __post_init__(self) -> None:
+        if not self.seeds or not self.counts:
+            raise ValueError("need at least one seed and one occluder count")
+        if not self.conditions:
+            raise ValueError("need at least one condition")
+        for name in self.conditions:
+            cond = get_condition(name)  # ValueError naming the known ones
+            if cond.noise or cond.world:
+                raise ValueError(f"condition {cond.name!r} changes the sensor or the world, "
+                                 "not the scenes: train on noiseless FOSS conditions")
+        if len(set(map(str.lower, self.conditions))) != len(self.conditions):
+            raise ValueError(f"conditions repeat: {list(self.conditions)}")
+        for c in self.counts:
+            if not 1 <= c <= 30:
+                raise ValueError(f"occluder counts must be 1 to 30, got {c}")
+        for name in ("scenes", "max_steps"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not 0.0 < self.success <= 1.0:
+            raise ValueError(f"success must be in (0, 1], got {self.success}")
+
+    def jobs(self) -> list[tuple[str, int, int, int]]:
+        """``(condition, seed, count, index)`` of every scene."""
+        return [(k, s, c, i) for k in self.conditions for s in self.seeds for c in self.counts
+                for i in range(self.scenes)]
+
+
+def frames_of_scene(job: tuple[str, int, int, int], spec: PoseSpec,
+                    ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The training frames of one scene's search: per decision, the surviving poses'
+    features and the mask of those at the true target.
+
+    ``job`` is ``(condition, root seed, occluders, index)``, as :meth:`PoseSpec.jobs` lists.
+    """
+    condition, seed, count, index = job
+    scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
+    center = scene.target.center
+    policy = Reveal()
+    policy.reset(ExactPerception())
+    belief = None
+    frames = []
+    for _ in range(spec.max_steps):
+        obs = render(scene).without_truth()
+        views, actions = policy.feasible(obs)
+        if not actions:
+            break
+        table, poses = policy.surviving(obs)
+        mask = nearest_mask(table, poses, center)
+        if len(poses):
+            frames.append((pose_features(obs, table, poses, views), mask))
+        choice = policy.choose(obs, belief, actions, views)
+        if choice is None:
+            break
+        policy.remember(choice, views)
+        scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
+        if visible_fraction(scene) >= spec.success:
+            break
+    return frames
+
+
+def _frames(args: tuple[tuple[str, int, int, int], PoseSpec]) -> list:
+    return frames_of_scene(*args)
+
+
+def pose_data(spec: PoseSpec, workers: int = 1, progress: Callable[[int], None] | None = None,
+              ) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+    """Every training frame of ``spec``'s scenes, and the root seed of each.
+
+    ``progress(n)`` is called with the number of scenes just finished.
+    """
+    jobs = spec.jobs()
+    frames: list[tuple[np.ndarray, np.ndarray]] = []
+    seeds: list[int] = []
+
+    def add(job, res):
+        frames.extend(res)
+        seeds.extend([job[1]] * len(res))
+        if progress is not None:
+            progress(1)
+
+    if workers <= 1:
+        for job in jobs:
+            add(job, frames_of_scene(job, spec))
+    else:
+        with ProcessPoolExecutor(workers) as ex:
+            for job, res in zip(jobs, ex.map(_frames, [(j, spec) for j in jobs], chunksize=2),
+                                strict=True):
+                add(job, res)
+    return frames, np.asarray(seeds)
+
+
+def log_gain(model: PoseModel, frames: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    """Mean, over ``frames``, of the log of the model's probability of the poses at the true
+    target over their share of the surviving poses (0: no better than equal weights)."""
+    out = []
+    for x, m in frames:
+        if not len(x) or not m.any():
+            continue
+        s = model.log_weights(x)
+        p = np.exp(s - s.max())
+        p /= p.sum()
+        out.append(np.log(max(float(p[m].sum()), 1e-300)) - np.log(m.mean()))
+    return float(np.mean(out)) if out else float("nan")
+
+
+def held_out_gain(frames: list[tuple[np.ndarray, np.ndarray]], seeds: np.ndarray,
+                  l2: float = 1e-3) -> float:
+    """:func:`log_gain` of models fitted without each root seed, on that seed's frames
+    (pooled over the frames; ``nan`` with a single seed)."""
+    seeds = np.asarray(seeds)
+    if len(np.unique(seeds)) < 2:
+        return float("nan")
+    total, n = 0.0, 0
+    for s in np.unique(seeds):
+        train = [f for f, k in zip(frames, seeds, strict=True) if k != s]
+        test = [f for f, k in zip(frames, seeds, strict=True) if k == s]
+        g = log_gain(fit_pose_model(train, l2), test)
+        total += g * len(test)
+        n += len(test)
+    return total / n
+
+
+def train_pose(spec: PoseSpec, workers: int = 1, l2: float = 1e-3,
+               progress: Callable[[int], None] | None = None,
+               command: Sequence[str] | None = None) -> PoseModel:
+    """Search ``spec``'s scenes and fit the pose model on all their frames.
+
+    The model's ``meta`` records the spec, the frames, the in-sample log gain and that of
+    leave-one-seed-out fits (``nan`` with a single seed).
+    """
+    frames, seeds = pose_data(spec, workers, progress)
+    if not frames:
+        raise ValueError("the searches gave no frame with a pose at the true target")
+    model = fit_pose_model(frames, l2)
+    meta = {"spec": asdict(spec), "frames": len(frames),
+            "poses": int(sum(len(x) for x, _ in frames)), "l2": l2,
+            "log_gain": log_gain(model, frames),
+            "held_out_log_gain": held_out_gain(frames, seeds, l2),
+            "features": list(FEATURES)}
+    if command is not None:
+        meta["command"] = shlex.join(command)
+    return PoseModel(model.mean, model.scale, model.weights, FEATURES, meta)
