@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
@@ -103,6 +103,8 @@ def footprint_of(spec) -> Footprint:
     return Footprint(np.array([[spec[1], spec[2]]]), spec[3])
 
 
+@example(("box", -0.0625, 0.0, 0.01, 0.012, 2.0),
+         ("box", -0.0625, 0.0, 0.10343412743548401, 0.012, 2.0))
 @given(shape_st, shape_st)
 def test_gap_matches_shapely(sa, sb):
     a, b = footprint_of(sa), footprint_of(sb)
@@ -111,7 +113,9 @@ def test_gap_matches_shapely(sa, sb):
     if g > 1e-4:
         assert ga.distance(gb) == pytest.approx(g, abs=1e-4)
     elif g < -1e-4:
-        assert ga.intersection(gb).area > 0
+        # grown by a nanometre: shapely's overlay of two boxes that share an edge exactly (one
+        # inside the other, the same depth and yaw) can come out as points, not the area
+        assert ga.buffer(1e-9).intersection(gb.buffer(1e-9)).area > 0
 
 
 @given(shape_st, shape_st, st.floats(0, 2 * math.pi))
