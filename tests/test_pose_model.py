@@ -156,7 +156,7 @@ def test_train_pose_command_writes_a_usable_model(tmp_path: Path, capsys):
     (["--scenes", "0"], "positive integer"),
     (["--l2", "-1"], "--l2 must be"),
     (["--conditions", "cube"], "unknown condition 'cube'"),
-    (["--conditions", "primesense"], "noiseless FOSS"),
+    (["--conditions", "mujoco"], "changes the world"),
 ])
 def test_train_pose_command_errors(tmp_path: Path, capsys, argv, fragment):
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]

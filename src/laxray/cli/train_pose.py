@@ -34,7 +34,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    metavar="N", help="occluder counts (default: "
                                      f"{' '.join(map(str, DEFAULT_COUNTS))})")
     p.add_argument("--conditions", nargs="+", default=list(d.conditions), metavar="NAME",
-                   help="named conditions whose scenes are searched, noiseless FOSS ones "
+                   help="named conditions whose scenes are searched, FOSS ones (a sensor "
+                        "model's frames are the noisy ones) "
                         "(default: %(default)s)")
     p.add_argument("--scenes", type=positive_int_arg, default=d.scenes, metavar="N",
                    help="scenes per condition, seed and count (default %(default)s)")

@@ -1,12 +1,13 @@
 """Training data for the learned pose weights: the surviving poses of each frame, and which of
 them stand at the true target.
 
-Each FOSS scene (of each named noiseless condition, :mod:`laxray.bench.conditions`) is searched
-with ``reveal`` as it is (uniform pose weights). At every decision the frame's surviving poses
-give one training frame: their :data:`laxray.policy.pose_model.FEATURES` (computed from the
-observation only, as the policy computes them) and a mask of the poses nearest the true
-target (:func:`laxray.policy.pose_model.nearest_mask`). Reading the scene is what makes the
-mask; the policy that uses the fitted model never does.
+Each FOSS scene (of each named FOSS condition, :mod:`laxray.bench.conditions`, with its sensor
+model if it has one) is searched with ``reveal`` as it is (uniform pose weights). At every
+decision the frame's surviving poses give one training frame: their
+:data:`laxray.policy.pose_model.FEATURES` (computed from the observation only, as the policy
+computes them) and a mask of the poses nearest the true target
+(:func:`laxray.policy.pose_model.nearest_mask`). Reading the scene is what makes the mask; the
+policy that uses the fitted model never does.
 """
 
 from __future__ import annotations
@@ -20,11 +21,10 @@ import numpy as np
 
 from ..bench import scene_seed
 from ..bench.conditions import PAPER, get_condition
-from ..perception.belief import ExactPerception
 from ..policy.pose_model import FEATURES, PoseModel, fit_pose_model, nearest_mask, pose_features
 from ..policy.reveal import Reveal
-from ..render import render, visible_fraction
-from ..sim.physics import push
+from ..robot.sensor import sensor_model
+from ..search import search
 
 #: The default training scenes: root seeds none of the benchmark, design or check runs use
 #: (the risk model's, :mod:`laxray.learn.risk`).
@@ -49,7 +49,8 @@ class PoseSpec:
     success : float
         Visible fraction that counts as revealed.
     conditions : tuple of str
-        Named noiseless FOSS conditions whose scenes are searched.
+        Named FOSS conditions whose scenes are searched (with a condition's sensor model,
+        the frames are the noisy ones a robot would see).
     """
 
     seeds: tuple[int, ...] = DEFAULT_SEEDS
@@ -66,9 +67,9 @@ class PoseSpec:
             raise ValueError("need at least one condition")
         for name in self.conditions:
             cond = get_condition(name)  # ValueError naming the known ones
-            if cond.noise or cond.world:
-                raise ValueError(f"condition {cond.name!r} changes the sensor or the world, "
-                                 "not the scenes: train on noiseless FOSS conditions")
+            if cond.world:
+                raise ValueError(f"condition {cond.name!r} changes the world: the frames "
+                                 "are FOSS's, train on FOSS conditions")
         if len(set(map(str.lower, self.conditions))) != len(self.conditions):
             raise ValueError(f"conditions repeat: {list(self.conditions)}")
         for c in self.counts:
@@ -86,37 +87,41 @@ class PoseSpec:
                 for i in range(self.scenes)]
 
 
+class _Recorder(Reveal):
+    """``reveal`` as it is, keeping each decision's training frame (the target never moves in
+    FOSS, so its true centre is known once)."""
+
+    def __init__(self, center: tuple[float, float]) -> None:
+        super().__init__()
+        self.center = center
+        self.frames: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def choose(self, obs, belief, actions, views):  # noqa: D102 (Reveal.choose)
+        table, poses = self.surviving(obs)
+        if len(poses):
+            self.frames.append((pose_features(obs, table, poses, views),
+                                nearest_mask(table, poses, self.center)))
+        return super().choose(obs, belief, actions, views)
+
+
 def frames_of_scene(job: tuple[str, int, int, int], spec: PoseSpec,
                     ) -> list[tuple[np.ndarray, np.ndarray]]:
     """The training frames of one scene's search: per decision, the surviving poses'
     features and the mask of those at the true target.
 
     ``job`` is ``(condition, root seed, occluders, index)``, as :meth:`PoseSpec.jobs` lists.
+    The search is the benchmark's (:func:`laxray.search.search` in FOSS, with the
+    condition's sensor model, seeded as the benchmark seeds it).
     """
     condition, seed, count, index = job
-    scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
-    center = scene.target.center
-    policy = Reveal()
-    policy.reset(ExactPerception())
-    belief = None
-    frames = []
-    for _ in range(spec.max_steps):
-        obs = render(scene).without_truth()
-        views, actions = policy.feasible(obs)
-        if not actions:
-            break
-        table, poses = policy.surviving(obs)
-        mask = nearest_mask(table, poses, center)
-        if len(poses):
-            frames.append((pose_features(obs, table, poses, views), mask))
-        choice = policy.choose(obs, belief, actions, views)
-        if choice is None:
-            break
-        policy.remember(choice, views)
-        scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
-        if visible_fraction(scene) >= spec.success:
-            break
-    return frames
+    cond = get_condition(condition)
+    s = scene_seed(seed, count, index)
+    scene = cond.scene(count, s)
+    policy = _Recorder(scene.target.center)
+    noise = sensor_model(cond.noise) if cond.noise else None
+    search(scene, policy, "exact", spec.max_steps, spec.success, noise=noise, noise_seed=s,
+           world_seed=s)
+    return policy.frames
 
 
 def _frames(args: tuple[tuple[str, int, int, int], PoseSpec]) -> list:
