@@ -108,3 +108,19 @@ def test_no_feasible_push_is_none_not_an_error():
     pol.reset(perc)
     assert pol.decide(obs, perc.update(obs)) is None
     assert search(s, Endgame()).end == "no-action"
+
+
+def test_with_end_loops_no_widened_push_repeats_one_made_from_the_same_state():
+    scene = generate_scene(8, 11, max_visible=0.6)
+    obs = render(scene).without_truth()
+    perc = ExactPerception()
+    pol = Endgame(poses=10**6, samples=4, top=6, margin=0.0, end_loops=True)
+    pol.reset(perc)
+    belief = perc.update(obs)
+    made = []
+    for _ in range(3):  # the same frame each time: as if every push had moved nothing
+        a = pol.decide(obs, belief)
+        assert a is not None
+        made.append((a.direction, frozenset((a.label, *a.group))))
+    assert len(set(made)) == 3
+    assert pol.looped(obs) == set(made)

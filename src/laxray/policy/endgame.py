@@ -46,7 +46,7 @@ from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
 from .hypotheses import StepSeeded, decision_scenes, model_blade
-from .reveal import Reveal
+from .reveal import Reveal, _moved
 
 
 class Endgame(StepSeeded, Reveal):
@@ -76,6 +76,11 @@ class Endgame(StepSeeded, Reveal):
     score : bool
         Choose on imagined scenes. False: the widened pushes, chosen as REVEAL chooses (an
         ablation).
+    end_loops : bool
+        Keep the loop rule (``break_loops``) for the widened pushes too: none is offered that
+        moves the same bodies the same way as a push made before from this state. False (as
+        before): the rule keeps only REVEAL's own pushes out, and the widened set can offer
+        the same push again at another blade depth or wall margin.
     depth_factor : tuple of float
         Range of a body's depth as a multiple of its seen width
         (:class:`~laxray.policy.hypotheses.Imagination`).
@@ -93,7 +98,7 @@ class Endgame(StepSeeded, Reveal):
     def __init__(self, poses: int = 64, samples: int = 16, top: int = 12, later: float = 0.5,
                  depth: int = 1, budget: int = 200, margin: float = 0.1,
                  end_insertions: tuple[float, ...] = (0.75, 0.5, 0.2),
-                 end_margin: float | None = 0.0, score: bool = True,
+                 end_margin: float | None = 0.0, score: bool = True, end_loops: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
                  seed: int = 0,
                  blade: BladeSpec | None = None, **kwargs) -> None:
@@ -122,6 +127,7 @@ class Endgame(StepSeeded, Reveal):
         self.end_insertions = tuple(float(x) for x in end_insertions)
         self.end_margin = None if end_margin is None else float(end_margin)
         self.score = bool(score)
+        self.end_loops = bool(end_loops)
         self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
         if not 0.0 <= hidden <= 1.0:
             raise ValueError(f"hidden must be in [0, 1], got {hidden}")
@@ -230,6 +236,9 @@ class Endgame(StepSeeded, Reveal):
             if not 0 < len(poses) <= self.poses:
                 return choice
             extra = self.end_options(obs, views, actions)
+            if extra and self.end_loops:
+                made = self.looped(obs)
+                extra = [a for a in extra if _moved(a) not in made]
             if extra:
                 ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)
         finally:

@@ -438,13 +438,22 @@ class Reveal(Policy):
         option)."""
         if not self.break_loops or self._alive is None:
             return actions
+        made = self.looped(obs)
+        left = [a for a in actions if _moved(a) not in made]
+        return left or actions
+
+    def looped(self, obs: Observation) -> set[tuple[str, frozenset[int]]]:
+        """What the pushes made before from this state did (their direction and the bodies
+        they moved, :func:`_moved`): from about the layout ``obs`` shows, with the surviving
+        poses :meth:`surviving` found last (with ``break_loops``; else nothing). The state is
+        kept for the push about to be made."""
+        if not self.break_loops or self._alive is None:
+            return set()
         depth = np.asarray(obs.depth, np.float32)
         alive = self._alive.copy()
         self._state = (depth, alive)
-        made = {_moved(a) for d, live, a in self._states
+        return {_moved(a) for d, live, a in self._states
                 if np.array_equal(live, alive) and same_layout(depth, d, share=self.loop_share)}
-        left = [a for a in actions if _moved(a) not in made]
-        return left or actions
 
     def behind(self, obs: Observation) -> np.ndarray | None:
         """The background memory behind ``obs`` when it is the current frame (None: none)."""
