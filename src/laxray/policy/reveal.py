@@ -63,7 +63,11 @@ reaches back to it): on the four design seeds of nine conditions it found four f
 targets in FOSS and three more of 200 in MuJoCo (docs/robustness.md). So is a memory of the
 bodies a push left short of its plan (``stops``: :class:`~laxray.policy.stops.StopMemory`),
 which found 387 and 371 where the default found 387 and 373 on the design seeds of ``paper``
-and ``held-out-shapes`` (docs/endgame.md, "Tried on 2026-12-19 (2)").
+and ``held-out-shapes`` (docs/endgame.md, "Tried on 2026-12-19 (2)"). So are learned pose
+weights (``learned_poses``: :class:`~laxray.policy.pose_model.PoseModel`, how the view hides
+each pose, fitted on FOSS searches whose target is known), which the policy ``posterior`` uses:
+about a fifth of a push fewer in every condition, a few targets fewer off the paper's scenes
+(docs/posterior.md).
 """
 
 from __future__ import annotations
@@ -237,8 +241,8 @@ class Reveal(Policy):
         every reveal share of the value (it takes the place of ``pose_prior``).
     weighted_risk : bool, optional
         Weigh the risk model's pose shares (``hit_seen``, ``hit_guess``, ``visible_now``) by
-        the pose weights as well (default: with ``learned_poses``). With ``learned_poses``
-        and no ``risk_model`` given, the risk model is the one fitted so
+        the pose weights as well (default: with ``learned_poses``). With both and no
+        ``risk_model`` given, the risk model is the one fitted so
         (:func:`~laxray.policy.risk.shipped_risk_model`).
     pose_temper : float
         With ``learned_poses``: the power, in (0, 1], the learned weights are raised to (1: as
@@ -347,7 +351,7 @@ class Reveal(Policy):
         """The learned risk model (the shipped one for this policy's pose weights unless
         another was given)."""
         if self._risk_model is None:
-            self._risk_model = shipped_risk_model(self.learned_poses)
+            self._risk_model = shipped_risk_model(self.learned_poses and self.weighted_risk)
         return self._risk_model
 
     @property
