@@ -15,7 +15,7 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -515,3 +515,43 @@ def command_line(command: str) -> str:
 
     args = sys.argv[1:]
     return "laxray " + shlex.join(args) if args[:1] == [command] else f"laxray {command}"
+
+
+# the training commands (train-risk, train-pose)
+
+
+def check_model_out(path: str, example: str) -> Path:
+    """``--out`` of a training command as a path, refused early when it names a folder or lies
+    in a folder that does not exist (``example``: a file name to suggest)."""
+    out = Path(path)
+    if out.is_dir():
+        raise CLIError(f"--out {out} is a folder; give a file name such as {out / example}")
+    if not out.parent.is_dir():
+        raise CLIError(f"--out {out}: folder {out.parent} does not exist")
+    return out
+
+
+def check_l2(value: float) -> None:
+    """Refuse a weight penalty that is not a finite number >= 0."""
+    if not (math.isfinite(value) and value >= 0):
+        raise CLIError(f"--l2 must be a number >= 0, got {value}")
+
+
+def run_training(name: str, total: int, no_progress: bool,
+                 fit: Callable[[Callable[[int], None] | None, list[str]], Any]) -> Any:
+    """``fit(progress, command)`` under a progress bar over ``total`` scenes (unless
+    ``no_progress``), with the command line as the model records it; its ValueError becomes a
+    one-line CLI error."""
+    bar = None
+    if not no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="scene", desc=name, dynamic_ncols=True)
+    command = ["laxray", *sys.argv[1:]] if sys.argv[1:2] == [name] else ["laxray", name]
+    try:
+        return fit(bar.update if bar else None, command)
+    except ValueError as exc:
+        raise CLIError(str(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()

@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
-from pathlib import Path
 
-from .common import CLIError, positive_int_arg, seed_arg
+from .common import (
+    CLIError,
+    check_l2,
+    check_model_out,
+    positive_int_arg,
+    run_training,
+    seed_arg,
+)
 
 DEFAULT_OUT = "pose.json"
 
@@ -53,33 +58,18 @@ def cmd_train_pose(args: argparse.Namespace) -> int:
 
     from ..learn.pose import PoseSpec, train_pose
 
-    out = Path(args.out)
-    if out.is_dir():
-        raise CLIError(f"--out {out} is a folder; give a file name such as {out / 'pose.json'}")
-    if not out.parent.is_dir():
-        raise CLIError(f"--out {out}: folder {out.parent} does not exist")
-    if not (math.isfinite(args.l2) and args.l2 >= 0):
-        raise CLIError(f"--l2 must be a number >= 0, got {args.l2}")
+    out = check_model_out(args.out, "pose.json")
+    check_l2(args.l2)
     try:
         spec = PoseSpec(tuple(args.seeds), tuple(args.counts), args.scenes,
                         conditions=tuple(args.conditions))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    bar = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(spec.jobs()), unit="scene", desc="train-pose", dynamic_ncols=True)
-    command = (["laxray", *sys.argv[1:]] if sys.argv[1:2] == ["train-pose"]
-               else ["laxray", "train-pose"])
-    try:
-        model = train_pose(spec, workers=args.workers or os.cpu_count() or 1, l2=args.l2,
-                           progress=bar.update if bar else None, command=command)
-    except ValueError as exc:
-        raise CLIError(str(exc)) from None
-    finally:
-        if bar is not None:
-            bar.close()
+    model = run_training(
+        "train-pose", len(spec.jobs()), args.no_progress,
+        lambda progress, command: train_pose(
+            spec, workers=args.workers or os.cpu_count() or 1, l2=args.l2, progress=progress,
+            command=command))
     model.save(out)
     m = model.meta
     held = m["held_out_log_gain"]

@@ -25,6 +25,7 @@ from ..policy.pose_model import FEATURES, PoseModel, fit_pose_model, nearest_mas
 from ..policy.reveal import Reveal
 from ..robot.sensor import sensor_model
 from ..search import search
+from .scenes import check_scenes
 
 #: The default training scenes: root seeds none of the benchmark, design or check runs use
 #: (the risk model's, :mod:`laxray.learn.risk`).
@@ -61,20 +62,7 @@ class PoseSpec:
     conditions: tuple[str, ...] = (PAPER,)
 
     def __post_init__(self) -> None:
-        if not self.seeds or not self.counts:
-            raise ValueError("need at least one seed and one occluder count")
-        if not self.conditions:
-            raise ValueError("need at least one condition")
-        for name in self.conditions:
-            cond = get_condition(name)  # ValueError naming the known ones
-            if cond.world:
-                raise ValueError(f"condition {cond.name!r} changes the world: the frames "
-                                 "are FOSS's, train on FOSS conditions")
-        if len(set(map(str.lower, self.conditions))) != len(self.conditions):
-            raise ValueError(f"conditions repeat: {list(self.conditions)}")
-        for c in self.counts:
-            if not 1 <= c <= 30:
-                raise ValueError(f"occluder counts must be 1 to 30, got {c}")
+        check_scenes(self.seeds, self.counts, self.conditions, noise=True)
         for name in ("scenes", "max_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")

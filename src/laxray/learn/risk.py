@@ -29,6 +29,7 @@ from ..policy.reveal import Reveal
 from ..policy.risk import FEATURES, RiskModel, auc, fit_risk
 from ..render import render, visible_fraction
 from ..sim.physics import push
+from .scenes import check_scenes
 
 #: The default training scenes: root seeds none of the benchmark, design or check runs use.
 DEFAULT_SEEDS = (100, 101, 102, 103, 104, 105)
@@ -76,20 +77,7 @@ class RiskSpec:
     learned_poses: bool = False
 
     def __post_init__(self) -> None:
-        if not self.seeds or not self.counts:
-            raise ValueError("need at least one seed and one occluder count")
-        if not self.conditions:
-            raise ValueError("need at least one condition")
-        for name in self.conditions:
-            cond = get_condition(name)  # ValueError naming the known ones
-            if cond.noise or cond.world:
-                raise ValueError(f"condition {cond.name!r} changes the sensor or the world, "
-                                 "not the scenes: train on noiseless FOSS conditions")
-        if len(set(map(str.lower, self.conditions))) != len(self.conditions):
-            raise ValueError(f"conditions repeat: {list(self.conditions)}")
-        for c in self.counts:
-            if not 1 <= c <= 30:
-                raise ValueError(f"occluder counts must be 1 to 30, got {c}")
+        check_scenes(self.seeds, self.counts, self.conditions, noise=False)
         for name in ("scenes", "top", "depth", "budget", "max_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")

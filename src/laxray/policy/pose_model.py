@@ -26,7 +26,6 @@ model is ``weights/pose.json`` next to this module.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -39,6 +38,7 @@ import numpy as np
 from ..observation import Observation
 from ..perception.occupancy import PoseTable
 from .actions import BodyView
+from .model_files import check_features, read_json, write_json
 from .pose_prior import pose_weights
 
 #: What :func:`pose_features` computes for each pose, in column order.
@@ -171,12 +171,9 @@ class PoseModel:
         except (KeyError, TypeError) as exc:
             raise ValueError(f"not a pose model: missing or bad {exc}") from None
 
-    def save(self, path: str | os.PathLike) -> None:
+    def save(self, path: str | os.PathLike) -> Path:
         """Write the model as JSON, whole or not at all."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        os.replace(tmp, path)
+        return write_json(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> PoseModel:
@@ -187,16 +184,8 @@ class PoseModel:
         FileNotFoundError, ValueError
             No such file; not a pose model, or one of another feature list.
         """
-        try:
-            d = json.loads(Path(path).read_text())
-        except FileNotFoundError:
-            raise FileNotFoundError(f"pose model {path} does not exist") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"pose model {path} is not JSON: {exc}") from None
-        model = cls.from_dict(d)
-        if model.features != FEATURES:
-            raise ValueError(f"pose model {path} has features {list(model.features)}, "
-                             f"this version needs {list(FEATURES)}")
+        model = cls.from_dict(read_json(path, "pose model"))
+        check_features(model.features, FEATURES, "pose model", path)
         return model
 
 

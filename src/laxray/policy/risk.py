@@ -15,7 +15,6 @@ episodes labelled by the oracle, which sees the true scene (:mod:`laxray.learn.r
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ import numpy as np
 from ..observation import Observation
 from ..perception.occupancy import PoseTable
 from .actions import Action, BodyView
+from .model_files import check_features, read_json, write_json
 from .sweeps import _collisions, guessed_sweep, push_sweep
 
 #: What :func:`push_features` computes for each push, in column order.
@@ -194,27 +194,15 @@ class RiskModel:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as JSON (atomically: a partial file is never left)."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1) + "\n")
-        os.replace(tmp, path)
-        return path
+        return write_json(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | os.PathLike | None = None) -> RiskModel:
         """Read a model written by :meth:`save` (default: the shipped one)."""
         if path is None:
             return shipped_risk_model()
-        try:
-            d = json.loads(Path(path).read_text())
-        except FileNotFoundError:
-            raise FileNotFoundError(f"risk model {path} does not exist") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"risk model {path} is not JSON: {exc}") from None
-        model = cls.from_dict(d)
-        if model.features != FEATURES:
-            raise ValueError(f"risk model {path} has features {list(model.features)}, "
-                             f"this version needs {list(FEATURES)}")
+        model = cls.from_dict(read_json(path, "risk model"))
+        check_features(model.features, FEATURES, "risk model", path)
         return model
 
 
