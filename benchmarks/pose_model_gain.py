@@ -30,7 +30,7 @@ def above_mean(model: PoseModel, frames: list) -> float:
     """Share of frames whose poses at the true target weigh more than the mean pose."""
     out = []
     for x, m in frames:
-        w = np.exp(model.log_weights(x) - model.log_weights(x).max())
+        w = model.relative_weights(x)
         out.append(w[m].mean() > w.mean())
     return float(np.mean(out))
 

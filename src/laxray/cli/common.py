@@ -538,18 +538,17 @@ def check_l2(value: float) -> None:
 
 
 def run_training(name: str, total: int, no_progress: bool,
-                 fit: Callable[[Callable[[int], None] | None, list[str]], Any]) -> Any:
+                 fit: Callable[[Callable[[int], None] | None, str], Any]) -> Any:
     """``fit(progress, command)`` under a progress bar over ``total`` scenes (unless
-    ``no_progress``), with the command line as the model records it; its ValueError becomes a
-    one-line CLI error."""
+    ``no_progress``), with the command line as the model records it (:func:`command_line`);
+    its ValueError becomes a one-line CLI error."""
     bar = None
     if not no_progress:
         from tqdm import tqdm
 
         bar = tqdm(total=total, unit="scene", desc=name, dynamic_ncols=True)
-    command = ["laxray", *sys.argv[1:]] if sys.argv[1:2] == [name] else ["laxray", name]
     try:
-        return fit(bar.update if bar else None, command)
+        return fit(bar.update if bar else None, command_line(name))
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     finally:

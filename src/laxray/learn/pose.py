@@ -12,9 +12,7 @@ policy that uses the fitted model never does.
 
 from __future__ import annotations
 
-import shlex
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -25,7 +23,7 @@ from ..policy.pose_model import FEATURES, PoseModel, fit_pose_model, nearest_mas
 from ..policy.reveal import Reveal
 from ..robot.sensor import sensor_model
 from ..search import search
-from .scenes import check_scenes
+from .scenes import check_scenes, each_scene, scene_jobs
 
 #: The default training scenes: root seeds none of the benchmark, design or check runs use
 #: (the risk model's, :mod:`laxray.learn.risk`).
@@ -71,8 +69,7 @@ class PoseSpec:
 
     def jobs(self) -> list[tuple[str, int, int, int]]:
         """``(condition, seed, count, index)`` of every scene."""
-        return [(k, s, c, i) for k in self.conditions for s in self.seeds for c in self.counts
-                for i in range(self.scenes)]
+        return scene_jobs(self.conditions, self.seeds, self.counts, self.scenes)
 
 
 class _Recorder(Reveal):
@@ -122,24 +119,13 @@ def pose_data(spec: PoseSpec, workers: int = 1, progress: Callable[[int], None] 
 
     ``progress(n)`` is called with the number of scenes just finished.
     """
-    jobs = spec.jobs()
     frames: list[tuple[np.ndarray, np.ndarray]] = []
     seeds: list[int] = []
-
-    def add(job, res):
+    for job, res in each_scene(_frames, spec.jobs(), spec, workers):
         frames.extend(res)
         seeds.extend([job[1]] * len(res))
         if progress is not None:
             progress(1)
-
-    if workers <= 1:
-        for job in jobs:
-            add(job, frames_of_scene(job, spec))
-    else:
-        with ProcessPoolExecutor(workers) as ex:
-            for job, res in zip(jobs, ex.map(_frames, [(j, spec) for j in jobs], chunksize=2),
-                                strict=True):
-                add(job, res)
     return frames, np.asarray(seeds)
 
 
@@ -150,8 +136,7 @@ def log_gain(model: PoseModel, frames: list[tuple[np.ndarray, np.ndarray]]) -> f
     for x, m in frames:
         if not len(x) or not m.any():
             continue
-        s = model.log_weights(x)
-        p = np.exp(s - s.max())
+        p = model.relative_weights(x)
         p /= p.sum()
         out.append(np.log(max(float(p[m].sum()), 1e-300)) - np.log(m.mean()))
     return float(np.mean(out)) if out else float("nan")
@@ -176,7 +161,7 @@ def held_out_gain(frames: list[tuple[np.ndarray, np.ndarray]], seeds: np.ndarray
 
 def train_pose(spec: PoseSpec, workers: int = 1, l2: float = 1e-3,
                progress: Callable[[int], None] | None = None,
-               command: Sequence[str] | None = None) -> PoseModel:
+               command: str | None = None) -> PoseModel:
     """Search ``spec``'s scenes and fit the pose model on all their frames.
 
     The model's ``meta`` records the spec, the frames, the in-sample log gain and that of
@@ -192,5 +177,5 @@ def train_pose(spec: PoseSpec, workers: int = 1, l2: float = 1e-3,
             "held_out_log_gain": held_out_gain(frames, seeds, l2),
             "features": list(FEATURES)}
     if command is not None:
-        meta["command"] = shlex.join(command)
+        meta["command"] = command
     return PoseModel(model.mean, model.scale, model.weights, FEATURES, meta)

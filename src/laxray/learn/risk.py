@@ -14,9 +14,7 @@ policy that uses the fitted model never does.
 
 from __future__ import annotations
 
-import shlex
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +27,7 @@ from ..policy.reveal import Reveal
 from ..policy.risk import FEATURES, RiskModel, auc, fit_risk
 from ..render import render, visible_fraction
 from ..sim.physics import push
-from .scenes import check_scenes
+from .scenes import check_scenes, each_scene, scene_jobs
 
 #: The default training scenes: root seeds none of the benchmark, design or check runs use.
 DEFAULT_SEEDS = (100, 101, 102, 103, 104, 105)
@@ -86,8 +84,7 @@ class RiskSpec:
 
     def jobs(self) -> list[tuple[str, int, int, int]]:
         """``(condition, seed, count, index)`` of every scene."""
-        return [(k, s, c, i) for k in self.conditions for s in self.seeds for c in self.counts
-                for i in range(self.scenes)]
+        return scene_jobs(self.conditions, self.seeds, self.counts, self.scenes)
 
 
 def _alive(scene, spec: RiskSpec) -> bool:
@@ -103,8 +100,7 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
     """
     condition, seed, count, index = job
     scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
-    policy = Reveal(risk=0.0, learned_poses=spec.learned_poses,
-                    weighted_risk=spec.learned_poses)
+    policy = Reveal(risk=0.0, learned_poses=spec.learned_poses)  # weighted risk with them
     policy.reset(ExactPerception())
     rows, lost = [], []
     for _ in range(spec.max_steps):
@@ -143,26 +139,14 @@ def risk_data(spec: RiskSpec, workers: int = 1,
 
     ``progress(n)`` is called with the number of scenes just finished.
     """
-    jobs = spec.jobs()
     xs, ys, seeds, conds = [], [], [], []
-
-    def add(job, res):
-        x, y = res
+    for job, (x, y) in each_scene(_label, spec.jobs(), spec, workers):
         xs.append(x)
         ys.append(y)
         seeds.append(np.full(len(y), job[1]))
         conds.append(np.full(len(y), job[0], dtype=object))
         if progress is not None:
             progress(1)
-
-    if workers <= 1:
-        for job in jobs:
-            add(job, label_scene(job, spec))
-    else:
-        with ProcessPoolExecutor(workers) as ex:
-            for job, res in zip(jobs, ex.map(_label, [(j, spec) for j in jobs], chunksize=2),
-                                strict=True):
-                add(job, res)
     return np.concatenate(xs), np.concatenate(ys), np.concatenate(seeds), np.concatenate(conds)
 
 
@@ -181,7 +165,7 @@ def held_out_auc(x: np.ndarray, lost: np.ndarray, groups: np.ndarray, l2: float 
 
 def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
                progress: Callable[[int], None] | None = None,
-               command: Sequence[str] | None = None, hidden: int = 0) -> RiskModel:
+               command: str | None = None, hidden: int = 0) -> RiskModel:
     """Label ``spec``'s scenes and fit the risk model on all of them (a logistic regression,
     or with ``hidden`` > 0 a network of that many hidden units: :func:`fit_risk`).
 
@@ -202,5 +186,5 @@ def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
             "by_condition": {k: {"rows": int((conds == k).sum()),
                                  "lost": int(lost[conds == k].sum())} for k in spec.conditions}}
     if command is not None:
-        meta["command"] = shlex.join(command)
+        meta["command"] = command
     return fit_risk(x, lost, l2, meta=meta, hidden=hidden)

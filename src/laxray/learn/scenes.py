@@ -1,11 +1,16 @@
-"""What the learned models' training searches are run on: checks shared by their specs
-(:class:`laxray.learn.risk.RiskSpec`, :class:`laxray.learn.pose.PoseSpec`)."""
+"""What the learned models' training searches are run on, shared by their specs
+(:class:`laxray.learn.risk.RiskSpec`, :class:`laxray.learn.pose.PoseSpec`): the checks of
+their scenes, the list of them, and running a job per scene in order."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, TypeVar
 
 from ..bench.conditions import get_condition
+
+R = TypeVar("R")
 
 
 def check_scenes(seeds: Sequence[int], counts: Sequence[int], conditions: Sequence[str],
@@ -39,3 +44,23 @@ def check_scenes(seeds: Sequence[int], counts: Sequence[int], conditions: Sequen
     for c in counts:
         if not 1 <= c <= 30:
             raise ValueError(f"occluder counts must be 1 to 30, got {c}")
+
+
+def scene_jobs(conditions: Sequence[str], seeds: Sequence[int], counts: Sequence[int],
+               scenes: int) -> list[tuple[str, int, int, int]]:
+    """``(condition, seed, count, index)`` of every scene of a spec."""
+    return [(k, s, c, i) for k in conditions for s in seeds for c in counts
+            for i in range(scenes)]
+
+
+def each_scene(work: Callable[[tuple[tuple[str, int, int, int], Any]], R],
+               jobs: list[tuple[str, int, int, int]], spec: Any,
+               workers: int = 1) -> Iterator[tuple[tuple[str, int, int, int], R]]:
+    """``(job, work((job, spec)))`` for every job, in their order: in this process, or on a
+    pool of ``workers`` processes (``work`` then a module-level function)."""
+    if workers <= 1:
+        for job in jobs:
+            yield job, work((job, spec))
+        return
+    with ProcessPoolExecutor(workers) as ex:
+        yield from zip(jobs, ex.map(work, [(j, spec) for j in jobs], chunksize=2), strict=True)

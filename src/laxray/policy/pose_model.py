@@ -147,13 +147,17 @@ class PoseModel:
         """Unnormalised log-probability of each pose's feature row of ``x``."""
         return ((np.asarray(x, float) - self.mean) / self.scale) @ self.weights
 
+    def relative_weights(self, x: np.ndarray) -> np.ndarray:
+        """Weight of each pose's feature row of ``x`` relative to the heaviest (which is 1)."""
+        s = self.log_weights(x)
+        return np.exp(s - s.max()) if len(s) else s
+
     def weights_of(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                    views: list[BodyView]) -> np.ndarray:
         """Relative weight (the largest 1) of each surviving pose of ``obs``."""
         if len(poses) == 0:
             return np.zeros(0)
-        s = self.log_weights(pose_features(obs, table, poses, views))
-        return np.exp(s - s.max())
+        return self.relative_weights(pose_features(obs, table, poses, views))
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form."""
