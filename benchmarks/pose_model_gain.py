@@ -4,9 +4,10 @@ For every decision of ``reveal``'s searches on the given scenes (``laxray.learn.
 frames the pose model is fitted on, here on scenes it was not fitted on), the log of the
 probability the weights give the poses at the true target, over the share of the surviving
 poses those are (0: no better than equal weights; 1: e times better). Printed for the shipped
-pose model and for the hand-built prior ``laxray.policy.pose_prior.pose_weights`` (the
-feature ``prior`` alone, with weight 1 on its log), and the share of frames in which the poses
-at the true target weigh more than the surviving poses do on the mean.
+pose model (or ``--model``, a file ``laxray train-pose`` wrote) and for the hand-built prior
+``laxray.policy.pose_prior.pose_weights`` (the feature ``prior`` alone, with weight 1 on its
+log), and the share of frames in which the poses at the true target weigh more than the
+surviving poses do on the mean.
 
     python benchmarks/pose_model_gain.py --conditions paper held-out-shapes aspect-4:1 \
         camera-jitter --seeds 7 13 --scenes 25 --workers 2
@@ -43,14 +44,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--counts", type=int, nargs="+", default=[2, 4, 6, 8])
     ap.add_argument("--scenes", type=int, default=25)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--model", metavar="FILE.json",
+                    help="a pose model written by laxray train-pose (default: the shipped one)")
     args = ap.parse_args(argv)
-    model = shipped_pose_model()
+    try:
+        model = PoseModel.load(args.model) if args.model else shipped_pose_model()
+    except (OSError, ValueError) as e:
+        ap.error(f"--model: {e}")
     n = len(FEATURES)
     prior = PoseModel(np.zeros(n), np.ones(n), np.eye(n)[0], FEATURES)
     print(f"machine: {machine()}")
     print("command: python benchmarks/pose_model_gain.py " + shlex.join(sys.argv[1:]))
     print(f"scenes: root seeds {args.seeds}, counts {args.counts}, {args.scenes} each; "
-          f"every decision of reveal's searches (FOSS)\n")
+          f"every decision of reveal's searches (FOSS); model {args.model or 'shipped'}\n")
     print("| condition | frames | learned: log gain | above the mean | prior: log gain "
           "| above the mean | s |")
     print("|---|---|---|---|---|---|---|")

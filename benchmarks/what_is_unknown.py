@@ -14,6 +14,7 @@ replaces what the imagined scenes guess by the truth, one part at a time:
 * ``true scene``: the true scene itself, in every sample.
 
 The gap between a row and ``imagined`` is what knowing that part would win this planner.
+``--learned-poses`` plays ``posterior`` instead (the same, with the learned pose weights).
 Run from the repository root (design seeds only)::
 
     python benchmarks/what_is_unknown.py --condition paper --seeds 7 13 --counts 6 8 \
@@ -104,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--knows", nargs="+", default=list(KNOWS), choices=KNOWS)
     ap.add_argument("--poses", type=int, default=10**9,
                     help="most surviving poses at which the scenes are used (default: always)")
+    ap.add_argument("--learned-poses", action="store_true",
+                    help="the pose weights of posterior (Endgame(learned_poses=True))")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args(argv)
     if 0 in args.seeds:
@@ -111,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"machine: {machine()}")
     print("command: python " + " ".join(shlex.quote(a) for a in sys.argv))
     kw = {"poses": args.poses}
+    if args.learned_poses:
+        kw["learned_poses"] = True
     print(f"condition {args.condition}; root seeds {args.seeds}; counts {args.counts}; "
           f"{args.scenes} scenes each; endgame with {kw}\n")
     print("| scenes scored on | found | found at largest count | pushes (found) | s |")
