@@ -2,8 +2,10 @@
 
 How reveal's parameters are chosen (docs/results.md): on root seeds the benchmark does not
 report, each variant searches the same scenes, and the script prints its success, its success
-at the largest occluder count, its mean pushes over successful searches and the share of
-searches in which the world moved the target by 1 cm or more. Run from the repository root::
+at the largest occluder count, its mean pushes over successful searches, the share of
+searches in which the world moved the target by 1 cm or more, and its pushes that moved
+nothing (with, in brackets, how many of those came right after a push of the same body the
+same way that moved nothing either: a repeat of a push that failed). Run from the repository root::
 
     python benchmarks/reveal_variants.py --world mujoco --seeds 13 21 --counts 6 8 --scenes 25 \
         --variant '{}' --variant '{"insertions": [0.75, 0.5, 0.2]}'
@@ -43,8 +45,9 @@ from laxray.search import search
 from laxray.sim.world import make_world
 
 
-def _episode(job: tuple) -> tuple[bool, int, float]:
-    """One design search: (found, pushes, largest target shift)."""
+def _episode(job: tuple) -> tuple[bool, int, float, int, int]:
+    """One design search: (found, pushes, largest target shift, pushes that moved nothing,
+    those of them that repeat the push before, which moved nothing either)."""
     kwargs, name, world, friction, condition, noise, seed, n, i = job
     cond = get_condition(condition)
     s = scene_seed(seed, n, i)
@@ -55,7 +58,10 @@ def _episode(job: tuple) -> tuple[bool, int, float]:
     finally:
         w.close()
     shift = max([r.physics.get("target_shift", 0.0) for r in ep.records] or [0.0])
-    return bool(ep.success), int(ep.steps), float(shift)
+    null = [not r.moved for r in ep.records]
+    same = [(a["label"], a["direction"]) for a in ep.actions]
+    repeats = sum(null[k] and null[k - 1] and same[k] == same[k - 1] for k in range(1, len(null)))
+    return bool(ep.success), int(ep.steps), float(shift), sum(null), int(repeats)
 
 
 def run(variant: dict, world: str, friction: float, seeds: list[int], counts: list[int],
@@ -95,7 +101,8 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
     moved = [o[2] >= 0.01 for o in out]
     return {"found": int(np.sum(found)), "of": len(found), "largest": float(np.mean(big)),
             "pushes": float(np.mean(pushes)) if pushes else float("nan"),
-            "target_moved": float(np.mean(moved)), "seconds": time.perf_counter() - t0}
+            "target_moved": float(np.mean(moved)), "null": int(sum(o[3] for o in out)),
+            "repeats": int(sum(o[4] for o in out)), "seconds": time.perf_counter() - t0}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -126,13 +133,14 @@ def main(argv: list[str] | None = None) -> int:
           f"counts {args.counts}; "
           f"{args.scenes} scenes each\n")
     print(f"| variant | found | found at {max(args.counts)} occ. | pushes | target moved "
-          ">= 1 cm | s |")
-    print("|---|---|---|---|---|---|")
+          ">= 1 cm | moved nothing (repeats) | s |")
+    print("|---|---|---|---|---|---|---|")
     for v in variants:
         r = run(v, args.world, args.friction, args.seeds, args.counts, args.scenes,
                 args.condition, workers=max(1, args.workers), episodes=args.episodes)
         print(f"| `{json.dumps(v)}` | {r['found']} of {r['of']} | {r['largest']:.1%} | "
-              f"{r['pushes']:.2f} | {r['target_moved']:.1%} | {r['seconds']:.0f} |", flush=True)
+              f"{r['pushes']:.2f} | {r['target_moved']:.1%} | {r['null']} ({r['repeats']}) | "
+              f"{r['seconds']:.0f} |", flush=True)
     return 0
 
 
