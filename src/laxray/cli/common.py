@@ -520,6 +520,31 @@ def command_line(command: str) -> str:
 # the training commands (train-risk, train-pose)
 
 
+def add_training_scene_options(p: argparse.ArgumentParser, default_out: str,
+                               seeds: Sequence[int], counts: Sequence[int],
+                               conditions: Sequence[str], scenes: int,
+                               conditions_help: str) -> None:
+    """``--out``, ``--seeds``, ``--counts``, ``--conditions`` and ``--scenes`` of a training
+    command, with its defaults (``conditions_help``: which conditions it may search)."""
+    p.add_argument("--out", default=default_out, metavar="FILE.json",
+                   help=f"model file to write (default {default_out})")
+    p.add_argument("--seeds", type=seed_arg, nargs="+", default=list(seeds), metavar="S",
+                   help=f"root seeds of the scenes (default: {' '.join(map(str, seeds))})")
+    p.add_argument("--counts", type=positive_int_arg, nargs="+", default=list(counts),
+                   metavar="N", help=f"occluder counts (default: {' '.join(map(str, counts))})")
+    p.add_argument("--conditions", nargs="+", default=list(conditions), metavar="NAME",
+                   help=f"named conditions whose scenes are searched, {conditions_help}")
+    p.add_argument("--scenes", type=positive_int_arg, default=scenes, metavar="N",
+                   help="scenes per condition, seed and count (default %(default)s)")
+
+
+def add_training_run_options(p: argparse.ArgumentParser) -> None:
+    """``--workers`` and ``--no-progress`` of a training command (local processes only)."""
+    p.add_argument("--workers", type=positive_int_arg, default=None, metavar="N",
+                   help="worker processes (default: all cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def check_model_out(path: str, example: str) -> Path:
     """``--out`` of a training command as a path, refused early when it names a folder or lies
     in a folder that does not exist (``example``: a file name to suggest)."""

@@ -7,11 +7,11 @@ import math
 
 from .common import (
     CLIError,
+    add_training_run_options,
+    add_training_scene_options,
     check_l2,
     check_model_out,
-    positive_int_arg,
     run_training,
-    seed_arg,
 )
 
 DEFAULT_OUT = "pose.json"
@@ -30,24 +30,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "poses, prints its log gain over equal weights (in sample and "
                     "leave-one-seed-out) and writes it as JSON, for reveal's pose_model "
                     "argument. The defaults make the shipped model.")
-    p.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.json",
-                   help=f"model file to write (default {DEFAULT_OUT})")
-    p.add_argument("--seeds", type=seed_arg, nargs="+", default=list(DEFAULT_SEEDS), metavar="S",
-                   help="root seeds of the scenes (default: "
-                        f"{' '.join(map(str, DEFAULT_SEEDS))})")
-    p.add_argument("--counts", type=positive_int_arg, nargs="+", default=list(DEFAULT_COUNTS),
-                   metavar="N", help="occluder counts (default: "
-                                     f"{' '.join(map(str, DEFAULT_COUNTS))})")
-    p.add_argument("--conditions", nargs="+", default=list(d.conditions), metavar="NAME",
-                   help="named conditions whose scenes are searched, FOSS ones (a sensor "
-                        "model's frames are the noisy ones) "
-                        "(default: %(default)s)")
-    p.add_argument("--scenes", type=positive_int_arg, default=d.scenes, metavar="N",
-                   help="scenes per condition, seed and count (default %(default)s)")
+    add_training_scene_options(
+        p, DEFAULT_OUT, DEFAULT_SEEDS, DEFAULT_COUNTS, d.conditions, d.scenes,
+        "FOSS ones (a sensor model's frames are the noisy ones) (default: %(default)s)")
     p.add_argument("--l2", type=float, default=1e-3, help="weight penalty (default 0.001)")
-    p.add_argument("--workers", type=positive_int_arg, default=None, metavar="N",
-                   help="worker processes (default: all cores)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_training_run_options(p)
     p.set_defaults(func=cmd_train_pose)
     return p
 

@@ -6,11 +6,12 @@ import argparse
 
 from .common import (
     CLIError,
+    add_training_run_options,
+    add_training_scene_options,
     check_l2,
     check_model_out,
     positive_int_arg,
     run_training,
-    seed_arg,
 )
 
 DEFAULT_OUT = "risk.json"
@@ -31,20 +32,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "of each push to that label, prints its leave-one-seed-out AUC and writes "
                     "it as JSON, for reveal's risk_model argument. The "
                     "defaults make the shipped model.")
-    p.add_argument("--out", default=DEFAULT_OUT, metavar="FILE.json",
-                   help=f"model file to write (default {DEFAULT_OUT})")
-    p.add_argument("--seeds", type=seed_arg, nargs="+", default=list(DEFAULT_SEEDS), metavar="S",
-                   help="root seeds of the scenes (default: "
-                        f"{' '.join(map(str, DEFAULT_SEEDS))})")
-    p.add_argument("--counts", type=positive_int_arg, nargs="+", default=list(DEFAULT_COUNTS),
-                   metavar="N", help="occluder counts (default: "
-                                     f"{' '.join(map(str, DEFAULT_COUNTS))})")
-    p.add_argument("--conditions", nargs="+", default=list(d.conditions), metavar="NAME",
-                   help="named conditions whose scenes are searched, noiseless FOSS ones "
-                        "(paper, aspect-1:2 ... aspect-4:1, held-out-shapes, camera-jitter; "
-                        "default: %(default)s)")
-    p.add_argument("--scenes", type=positive_int_arg, default=d.scenes, metavar="N",
-                   help="scenes per condition, seed and count (default %(default)s)")
+    add_training_scene_options(
+        p, DEFAULT_OUT, DEFAULT_SEEDS, DEFAULT_COUNTS, d.conditions, d.scenes,
+        "noiseless FOSS ones (paper, aspect-1:2 ... aspect-4:1, held-out-shapes, "
+        "camera-jitter; default: %(default)s)")
     p.add_argument("--top", type=positive_int_arg, default=d.top, metavar="N",
                    help="pushes tried per step (default %(default)s)")
     p.add_argument("--depth", type=positive_int_arg, default=d.depth, metavar="N",
@@ -57,9 +48,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="search with reveal's learned pose weights and its risk features "
                         "weighted by them: a model for Reveal(learned_poses=True) (the "
                         "shipped risk-poses.json)")
-    p.add_argument("--workers", type=positive_int_arg, default=None, metavar="N",
-                   help="worker processes (default: all cores)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_training_run_options(p)
     p.set_defaults(func=cmd_train_risk)
     return p
 

@@ -23,11 +23,16 @@ from ..policy.pose_model import FEATURES, PoseModel, fit_pose_model, nearest_mas
 from ..policy.reveal import Reveal
 from ..robot.sensor import sensor_model
 from ..search import search
-from .scenes import check_scenes, each_scene, scene_jobs
+from .scenes import (
+    TRAINING_SEEDS,
+    check_scenes,
+    check_search_fields,
+    each_scene,
+    scene_jobs,
+)
 
-#: The default training scenes: root seeds none of the benchmark, design or check runs use
-#: (the risk model's, :mod:`laxray.learn.risk`).
-DEFAULT_SEEDS = (100, 101, 102, 103, 104, 105)
+#: The default training scenes' root seeds (:data:`laxray.learn.scenes.TRAINING_SEEDS`).
+DEFAULT_SEEDS = TRAINING_SEEDS
 DEFAULT_COUNTS = (2, 4, 6, 8)
 
 
@@ -61,11 +66,7 @@ class PoseSpec:
 
     def __post_init__(self) -> None:
         check_scenes(self.seeds, self.counts, self.conditions, noise=True)
-        for name in ("scenes", "max_steps"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if not 0.0 < self.success <= 1.0:
-            raise ValueError(f"success must be in (0, 1], got {self.success}")
+        check_search_fields(self, ("scenes", "max_steps"))
 
     def jobs(self) -> list[tuple[str, int, int, int]]:
         """``(condition, seed, count, index)`` of every scene."""

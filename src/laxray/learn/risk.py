@@ -27,10 +27,16 @@ from ..policy.reveal import Reveal
 from ..policy.risk import FEATURES, RiskModel, auc, fit_risk
 from ..render import render, visible_fraction
 from ..sim.physics import push
-from .scenes import check_scenes, each_scene, scene_jobs
+from .scenes import (
+    TRAINING_SEEDS,
+    check_scenes,
+    check_search_fields,
+    each_scene,
+    scene_jobs,
+)
 
-#: The default training scenes: root seeds none of the benchmark, design or check runs use.
-DEFAULT_SEEDS = (100, 101, 102, 103, 104, 105)
+#: The default training scenes' root seeds (:data:`laxray.learn.scenes.TRAINING_SEEDS`).
+DEFAULT_SEEDS = TRAINING_SEEDS
 DEFAULT_COUNTS = (4, 6, 8)
 
 
@@ -76,11 +82,7 @@ class RiskSpec:
 
     def __post_init__(self) -> None:
         check_scenes(self.seeds, self.counts, self.conditions, noise=False)
-        for name in ("scenes", "top", "depth", "budget", "max_steps"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if not 0.0 < self.success <= 1.0:
-            raise ValueError(f"success must be in (0, 1], got {self.success}")
+        check_search_fields(self, ("scenes", "top", "depth", "budget", "max_steps"))
 
     def jobs(self) -> list[tuple[str, int, int, int]]:
         """``(condition, seed, count, index)`` of every scene."""

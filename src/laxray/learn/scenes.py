@@ -12,6 +12,10 @@ from ..bench.conditions import get_condition
 
 R = TypeVar("R")
 
+#: The learned models' default training scenes: root seeds none of the benchmark, design or
+#: check runs use.
+TRAINING_SEEDS = (100, 101, 102, 103, 104, 105)
+
 
 def check_scenes(seeds: Sequence[int], counts: Sequence[int], conditions: Sequence[str],
                  noise: bool) -> None:
@@ -44,6 +48,16 @@ def check_scenes(seeds: Sequence[int], counts: Sequence[int], conditions: Sequen
     for c in counts:
         if not 1 <= c <= 30:
             raise ValueError(f"occluder counts must be 1 to 30, got {c}")
+
+
+def check_search_fields(spec: Any, names: Sequence[str]) -> None:
+    """Raise a ValueError naming the field unless each of ``names`` of ``spec`` is at least 1
+    and its ``success`` (the visible fraction that counts as revealed) lies in (0, 1]."""
+    for name in names:
+        if getattr(spec, name) < 1:
+            raise ValueError(f"{name} must be at least 1, got {getattr(spec, name)}")
+    if not 0.0 < spec.success <= 1.0:
+        raise ValueError(f"success must be in (0, 1], got {spec.success}")
 
 
 def scene_jobs(conditions: Sequence[str], seeds: Sequence[int], counts: Sequence[int],
