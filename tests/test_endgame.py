@@ -114,7 +114,7 @@ def test_with_end_loops_no_widened_push_repeats_one_made_from_the_same_state():
     scene = generate_scene(8, 11, max_visible=0.6)
     obs = render(scene).without_truth()
     perc = ExactPerception()
-    pol = Endgame(poses=10**6, samples=4, top=6, margin=0.0, end_loops=True)
+    pol = Endgame(poses=10**6, samples=4, top=6, margin=0.0, end_loops=True, end_retry=None)
     pol.reset(perc)
     belief = perc.update(obs)
     made = []
@@ -124,3 +124,30 @@ def test_with_end_loops_no_widened_push_repeats_one_made_from_the_same_state():
         made.append((a.direction, frozenset((a.label, *a.group))))
     assert len(set(made)) == 3
     assert pol.looped(obs) == set(made)
+
+
+def test_with_end_retry_a_push_comes_again_only_with_a_shallower_blade():
+    # the same frame each time, as if every push had moved nothing: a push of the same bodies
+    # the same way is made again only with its blade end_retry nearer the front
+    retry, retried = 0.005, 0
+    for seed in (11, 12, 13):
+        obs = render(generate_scene(8, seed, max_visible=0.6)).without_truth()
+        perc = ExactPerception()
+        pol = Endgame(poses=10**6, samples=4, top=6, margin=0.0, end_retry=retry)
+        pol.reset(perc)
+        belief = perc.update(obs)
+        made: dict[tuple, list[float]] = {}
+        for _ in range(5):
+            a = pol.decide(obs, belief)
+            assert a is not None
+            key = (a.direction, frozenset((a.label, *a.group)))
+            if key in made:
+                assert a.start[1] <= min(made[key]) - retry + 1e-12
+                retried += 1
+            made.setdefault(key, []).append(a.start[1])
+    assert retried > 0  # the rule was exercised
+
+
+def test_end_retry_must_be_non_negative():
+    with pytest.raises(ValueError, match="end_retry"):
+        Endgame(end_retry=-0.01)

@@ -15,7 +15,10 @@ there, and this policy changes both, only while at most ``poses`` poses survive:
   runs the blade into it; and a body pushed towards a wall stops a blade's width short of it,
   so that it can be pushed back, which can leave the last centimetres of the target hidden.
   In the endgame every push is also offered at each blade depth of ``end_insertions`` on its
-  own, and going up to the wall (``end_margin``).
+  own, and going up to the wall (``end_margin``). REVEAL's loop rule holds for them too
+  (``end_loops``): a push of the same bodies the same way as one already made from the same
+  frame comes again only with its blade ``end_retry`` nearer the front, since a push that
+  moved nothing says only that the way in at that depth is blocked.
 * **The choice.** A whole scene imagined from the observation (the seen bodies completed
   behind their seen points, the target at a surviving pose:
   :class:`~laxray.policy.hypotheses.Imagination`) is nearly the true one when the target is
@@ -78,9 +81,17 @@ class Endgame(StepSeeded, Reveal):
         ablation).
     end_loops : bool
         Keep the loop rule (``break_loops``) for the widened pushes too: none is offered that
-        moves the same bodies the same way as a push made before from this state. False (as
-        before): the rule keeps only REVEAL's own pushes out, and the widened set can offer
-        the same push again at another blade depth or wall margin.
+        moves the same bodies the same way as a push made before from this state, unless its
+        blade goes in shallower than every such push by ``end_retry`` (the default since
+        2026-12-20). False (an ablation, the behaviour before): the rule keeps only REVEAL's
+        own pushes out, and the widened set can offer the same push again at any blade depth
+        or wall margin.
+    end_retry : float, optional
+        With ``end_loops``: how much nearer the shelf's front (metres) a widened push's blade
+        must go in than every push of the same bodies the same way made before from this state
+        for it to be offered again. A push that moved nothing says the way in at that depth is
+        blocked (the blade could not get in, or the body met something at once); a shallower
+        blade is another way in. None: no such push is offered again at any depth.
     depth_factor : tuple of float
         Range of a body's depth as a multiple of its seen width
         (:class:`~laxray.policy.hypotheses.Imagination`).
@@ -98,7 +109,8 @@ class Endgame(StepSeeded, Reveal):
     def __init__(self, poses: int = 64, samples: int = 16, top: int = 12, later: float = 0.5,
                  depth: int = 1, budget: int = 200, margin: float = 0.1,
                  end_insertions: tuple[float, ...] = (0.75, 0.5, 0.2),
-                 end_margin: float | None = 0.0, score: bool = True, end_loops: bool = False,
+                 end_margin: float | None = 0.0, score: bool = True, end_loops: bool = True,
+                 end_retry: float | None = 0.005,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
                  seed: int = 0,
                  blade: BladeSpec | None = None, **kwargs) -> None:
@@ -117,6 +129,8 @@ class Endgame(StepSeeded, Reveal):
             raise ValueError(f"end_insertions must lie in (0, 1], got {end_insertions}")
         if end_margin is not None and not end_margin >= 0.0:
             raise ValueError(f"end_margin must be >= 0 or None, got {end_margin}")
+        if end_retry is not None and not end_retry >= 0.0:
+            raise ValueError(f"end_retry must be >= 0 or None, got {end_retry}")
         self.poses = int(poses)
         self.samples = int(samples)
         self.top = int(top)
@@ -128,6 +142,7 @@ class Endgame(StepSeeded, Reveal):
         self.end_margin = None if end_margin is None else float(end_margin)
         self.score = bool(score)
         self.end_loops = bool(end_loops)
+        self.end_retry = None if end_retry is None else float(end_retry)
         self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
         if not 0.0 <= hidden <= 1.0:
             raise ValueError(f"hidden must be in [0, 1], got {hidden}")
@@ -158,6 +173,14 @@ class Endgame(StepSeeded, Reveal):
                         have.add(k)
                         out.append(a)
         return out
+
+    def _repeats(self, a: Action, made: list[Action]) -> bool:
+        """Whether ``a`` moves the same bodies the same way as a push of ``made`` and its
+        blade goes in no shallower than all of them by ``end_retry``."""
+        same = [m.start[1] for m in made if _moved(m) == _moved(a)]
+        if not same:
+            return False
+        return self.end_retry is None or a.start[1] > min(same) - self.end_retry
 
     def imagine(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
                 weights: np.ndarray | None = None,
@@ -237,8 +260,8 @@ class Endgame(StepSeeded, Reveal):
                 return choice
             extra = self.end_options(obs, views, actions)
             if extra and self.end_loops:
-                made = self.looped(obs)
-                extra = [a for a in extra if _moved(a) not in made]
+                made = self.made_here(obs)
+                extra = [a for a in extra if not self._repeats(a, made)]
             if extra:
                 ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)
         finally:

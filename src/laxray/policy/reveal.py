@@ -451,13 +451,19 @@ class Reveal(Policy):
         they moved, :func:`_moved`): from about the layout ``obs`` shows, with the surviving
         poses :meth:`surviving` found last (with ``break_loops``; else nothing). The state is
         kept for the push about to be made."""
+        return {_moved(a) for a in self.made_here(obs)}
+
+    def made_here(self, obs: Observation) -> list[Action]:
+        """The pushes made before from this state (with ``break_loops``; else none): from
+        about the layout ``obs`` shows, with the surviving poses :meth:`surviving` found last.
+        The state is kept for the push about to be made."""
         if not self.break_loops or self._alive is None:
-            return set()
+            return []
         depth = np.asarray(obs.depth, np.float32)
         alive = self._alive.copy()
         self._state = (depth, alive)
-        return {_moved(a) for d, live, a in self._states
-                if np.array_equal(live, alive) and same_layout(depth, d, share=self.loop_share)}
+        return [a for d, live, a in self._states
+                if np.array_equal(live, alive) and same_layout(depth, d, share=self.loop_share)]
 
     def behind(self, obs: Observation) -> np.ndarray | None:
         """The background memory behind ``obs`` when it is the current frame (None: none)."""
