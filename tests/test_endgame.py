@@ -126,14 +126,17 @@ def test_with_end_loops_no_widened_push_repeats_one_made_from_the_same_state():
     assert pol.looped(obs) == set(made)
 
 
-def test_with_end_retry_a_push_comes_again_only_with_a_shallower_blade():
+@pytest.mark.parametrize("early", [False, True])
+def test_with_end_retry_a_push_comes_again_only_with_a_shallower_blade(early):
     # the same frame each time, as if every push had moved nothing: a push of the same bodies
-    # the same way is made again only with its blade end_retry nearer the front
+    # the same way is made again only with its blade end_retry nearer the front; in the
+    # endgame (every pose counts as few), or before it with early_retry (none does)
     retry, retried = 0.005, 0
     for seed in (11, 12, 13):
         obs = render(generate_scene(8, seed, max_visible=0.6)).without_truth()
         perc = ExactPerception()
-        pol = Endgame(poses=10**6, samples=4, top=6, margin=0.0, end_retry=retry)
+        pol = Endgame(poses=0 if early else 10**6, samples=4, top=6, margin=0.0,
+                      end_retry=retry, early_retry=early)
         pol.reset(perc)
         belief = perc.update(obs)
         made: dict[tuple, list[float]] = {}

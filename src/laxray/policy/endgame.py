@@ -92,6 +92,9 @@ class Endgame(StepSeeded, Reveal):
         for it to be offered again. A push that moved nothing says the way in at that depth is
         blocked (the blade could not get in, or the body met something at once); a shallower
         blade is another way in. None: no such push is offered again at any depth.
+    early_retry : bool
+        Offer those retries (a push that moved nothing, again with a shallower blade) before
+        the endgame too, among REVEAL's own pushes (off: an option under trial).
     depth_factor : tuple of float
         Range of a body's depth as a multiple of its seen width
         (:class:`~laxray.policy.hypotheses.Imagination`).
@@ -111,6 +114,7 @@ class Endgame(StepSeeded, Reveal):
                  end_insertions: tuple[float, ...] = (0.75, 0.5, 0.2),
                  end_margin: float | None = 0.0, score: bool = True, end_loops: bool = True,
                  end_retry: float | None = 0.005,
+                 early_retry: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
                  seed: int = 0,
                  blade: BladeSpec | None = None, **kwargs) -> None:
@@ -143,6 +147,7 @@ class Endgame(StepSeeded, Reveal):
         self.score = bool(score)
         self.end_loops = bool(end_loops)
         self.end_retry = None if end_retry is None else float(end_retry)
+        self.early_retry = bool(early_retry)
         self.depth_factor = (float(depth_factor[0]), float(depth_factor[1]))
         if not 0.0 <= hidden <= 1.0:
             raise ValueError(f"hidden must be in [0, 1], got {hidden}")
@@ -173,6 +178,20 @@ class Endgame(StepSeeded, Reveal):
                         have.add(k)
                         out.append(a)
         return out
+
+    def retries(self, obs: Observation, views: list[BodyView],
+                actions: list[Action]) -> list[Action]:
+        """The widened pushes (:meth:`end_options`) that move the same bodies the same way as
+        a push made before from this state, with the blade ``end_retry`` shallower than every
+        such push (none without ``end_loops`` or ``end_retry``)."""
+        if not self.end_loops or self.end_retry is None:
+            return []
+        made = self.made_here(obs)
+        if not made:
+            return []
+        keys = {_moved(m) for m in made}
+        return [a for a in self.end_options(obs, views, actions)
+                if _moved(a) in keys and not self._repeats(a, made)]
 
     def _repeats(self, a: Action, made: list[Action]) -> bool:
         """Whether ``a`` moves the same bodies the same way as a push of ``made`` and its
@@ -248,6 +267,8 @@ class Endgame(StepSeeded, Reveal):
         that scores best on the imagined scenes when it beats REVEAL's by ``margin``."""
         table, poses = self.surviving(obs)
         actions = self.unlooped(obs, actions)
+        if self.early_retry and not 0 < len(poses) <= self.poses:
+            actions = actions + self.retries(obs, views, actions)
         self._memo = {}  # the ordinary pushes' predictions and values serve both rankings
         try:
             ranked, order, _ = self.risk_order(obs, table, poses, actions, views)
