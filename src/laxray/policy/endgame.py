@@ -179,14 +179,16 @@ class Endgame(StepSeeded, Reveal):
                         out.append(a)
         return out
 
-    def retries(self, obs: Observation, views: list[BodyView],
-                actions: list[Action]) -> list[Action]:
+    def retries(self, obs: Observation, views: list[BodyView], actions: list[Action],
+                made: list[Action] | None = None) -> list[Action]:
         """The widened pushes (:meth:`end_options`) that move the same bodies the same way as
         a push made before from this state, with the blade ``end_retry`` shallower than every
-        such push (none without ``end_loops`` or ``end_retry``)."""
+        such push (none without ``end_loops`` or ``end_retry``). ``made``: the pushes made
+        from this state, when :meth:`made_here` has already found them."""
         if not self.end_loops or self.end_retry is None:
             return []
-        made = self.made_here(obs)
+        if made is None:
+            made = self.made_here(obs)
         if not made:
             return []
         keys = {_moved(m) for m in made}
@@ -266,9 +268,10 @@ class Endgame(StepSeeded, Reveal):
         """REVEAL's choice; with at most ``poses`` poses alive, the push of the widened set
         that scores best on the imagined scenes when it beats REVEAL's by ``margin``."""
         table, poses = self.surviving(obs)
-        actions = self.unlooped(obs, actions)
+        made = self.made_here(obs)  # once: the loop rule, the retries and the widened set
+        actions = self.unlooped(obs, actions, made)
         if self.early_retry and not 0 < len(poses) <= self.poses:
-            actions = actions + self.retries(obs, views, actions)
+            actions = actions + self.retries(obs, views, actions, made)
         self._memo = {}  # the ordinary pushes' predictions and values serve both rankings
         try:
             ranked, order, _ = self.risk_order(obs, table, poses, actions, views)
@@ -281,7 +284,6 @@ class Endgame(StepSeeded, Reveal):
                 return choice
             extra = self.end_options(obs, views, actions)
             if extra and self.end_loops:
-                made = self.made_here(obs)
                 extra = [a for a in extra if not self._repeats(a, made)]
             if extra:
                 ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)

@@ -435,15 +435,16 @@ class Reveal(Policy):
             self._swept = (swept_boxes(action, {v.label: v for v in views}),
                            (action.label, *action.group))
 
-    def unlooped(self, obs: Observation, actions: list[Action]) -> list[Action]:
+    def unlooped(self, obs: Observation, actions: list[Action],
+                 made: list[Action] | None = None) -> list[Action]:
         """``actions`` less the pushes that repeat one made before from this state (with
         ``break_loops``): about the layout ``obs`` shows, and the surviving poses
         :meth:`surviving` found last. All of them when every one does (or without the
-        option)."""
+        option). ``made``: those pushes, when :meth:`made_here` has already found them."""
         if not self.break_loops or self._alive is None:
             return actions
-        made = self.looped(obs)
-        left = [a for a in actions if _moved(a) not in made]
+        keys = {_moved(a) for a in (self.made_here(obs) if made is None else made)}
+        left = [a for a in actions if _moved(a) not in keys]
         return left or actions
 
     def looped(self, obs: Observation) -> set[tuple[str, frozenset[int]]]:
