@@ -45,6 +45,28 @@ def test_imagined_scenes_look_like_the_observation():
         assert np.mean(np.abs(d0[both] - d1[both]) < 0.005) > 0.97
 
 
+def test_a_clearance_keeps_every_imagined_body_off_the_target():
+    scene = generate_scene(8, 5)
+    obs = render(scene).without_truth()
+    views = body_views(obs)
+    poses = _surviving(obs)
+
+    def gaps(im):
+        out = []
+        for s in im.scenes(poses, 16, np.random.default_rng(2)):
+            t = s.target
+            out.append(min(t.shape.gap(b.shape) for b in s.bodies if b.id != t.id))
+        return np.array(out)
+
+    loose = gaps(Imagination(obs, views))
+    kept = gaps(Imagination(obs, views, clearance=0.004))
+    assert len(kept) >= 12
+    assert kept.min() >= 0.004 - 1e-9
+    assert loose.min() < 0.004  # without it, some targets stand against a body
+    with pytest.raises(ValueError, match="clearance"):
+        make_policy("endgame", clearance=-0.001)
+
+
 def test_an_imagined_body_reaches_back_by_its_drawn_depth():
     # a cuboid seen face-on: 0.06 wide, its depth drawn between 0.7 and 1.3 of that
     s = make_scene([box(1, 0.0, 0.2, sx=0.06, sy=0.06), box(2, 0.2, 0.5, sx=0.07, sy=0.07,

@@ -101,6 +101,9 @@ class Endgame(StepSeeded, Reveal):
     hidden : float
         Share of the imagined scenes in which a body the camera does not see (a box of the
         target's size) stands somewhere the current view leaves hidden.
+    clearance : float or None
+        Least gap (metres) between the imagined target and every imagined body
+        (:class:`~laxray.policy.hypotheses.Imagination`); None lets them overlap by 2 mm.
     seed : int
         Seed of the scenes drawn (with the decision's step).
     blade : BladeSpec, optional
@@ -116,7 +119,7 @@ class Endgame(StepSeeded, Reveal):
                  end_retry: float | None = 0.005,
                  early_retry: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
-                 seed: int = 0,
+                 clearance: float | None = None, seed: int = 0,
                  blade: BladeSpec | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
         if poses < 0:
@@ -152,6 +155,9 @@ class Endgame(StepSeeded, Reveal):
         if not 0.0 <= hidden <= 1.0:
             raise ValueError(f"hidden must be in [0, 1], got {hidden}")
         self.hidden = float(hidden)
+        if clearance is not None and not clearance >= 0.0:
+            raise ValueError(f"clearance must be >= 0 or None, got {clearance}")
+        self.clearance = None if clearance is None else float(clearance)
         self.seed = int(seed)
         self._blade = model_blade(blade)
         self.name = "endgame"
@@ -211,7 +217,8 @@ class Endgame(StepSeeded, Reveal):
         from ``poses`` in proportion to ``weights``, a hidden body at one of ``hidden_poses``
         in a ``hidden`` share of them."""
         return decision_scenes(obs, views, poses, self.samples, self.seed, self._step,
-                               self.depth_factor, weights, hidden_poses, self.hidden)
+                               self.depth_factor, weights, hidden_poses, self.hidden,
+                               self.clearance)
 
     def scores(self, obs: Observation, views: list[BodyView], poses: np.ndarray,
                actions: list[Action], weights: np.ndarray | None = None,

@@ -98,16 +98,21 @@ class Imagination:
         Range of a body's depth as a multiple of its seen width.
     tol : float
         Overlap (metres) tolerated between imagined footprints.
+    clearance : float or None
+        Least gap (metres) kept between the target and every imagined body, the seen fronts
+        included. None tolerates ``tol`` of overlap there as well.
     """
 
     def __init__(self, obs: Observation, views: list[BodyView],
-                 depth_factor: tuple[float, float] = (0.7, 1.3), tol: float = 0.002) -> None:
+                 depth_factor: tuple[float, float] = (0.7, 1.3), tol: float = 0.002,
+                 clearance: float | None = None) -> None:
         lo, hi = depth_factor
         if not 0.0 < lo <= hi:
             raise ValueError(f"depth_factor must be a range 0 < low <= high, got {depth_factor}")
         self.obs = obs
         self.depth_factor = (float(lo), float(hi))
         self.tol = float(tol)
+        self.clearance = None if clearance is None else float(clearance)
         seen = [v for v in views if len(v.points) >= 3]
         self.outlines = [seen_outline(v) for v in seen]
         self.labels = [v.label for v in seen]
@@ -127,7 +132,8 @@ class Imagination:
         camera does not see stands (a box of the target's size), left out where it overlaps
         the target or a seen body."""
         target = self.target_footprint(pose)
-        if not _clear(target, self.fronts, self.tol):
+        ttol = self.tol if self.clearance is None else -self.clearance  # at the target
+        if not _clear(target, self.fronts, ttol):
             return None
         lo, hi = self.depth_factor
         factors = rng.uniform(lo, hi, len(self.outlines))
@@ -147,7 +153,8 @@ class Imagination:
             seen_depth = float(xy[:, 1].max()) - y_front
             s = max(factors[i] * self.widths[i] - seen_depth, 0.0)
             hull = _hull(xy, s)
-            while s > 0.002 and not _clear(hull, placed, self.tol):
+            while s > 0.002 and not (_clear(hull, placed[1:], self.tol)
+                                     and _clear(hull, placed[:1], ttol)):
                 s *= 0.5
                 hull = _hull(xy, s)
             if s <= 0.002:
@@ -208,10 +215,11 @@ def model_blade(spec: BladeSpec | None = None) -> Blade:
 def decision_scenes(obs: Observation, views: list[BodyView], poses: np.ndarray, n: int,
                     seed: int, step: int, depth_factor: tuple[float, float] = (0.7, 1.3),
                     weights: np.ndarray | None = None, hidden: np.ndarray | None = None,
-                    hidden_share: float = 0.0) -> list[Scene]:
+                    hidden_share: float = 0.0,
+                    clearance: float | None = None) -> list[Scene]:
     """Up to ``n`` scenes imagined for one decision (:meth:`Imagination.scenes`), from a
     generator seeded by ``seed`` and the decision's ``step``, so that a seeded search repeats
-    exactly."""
+    exactly; ``clearance`` is :class:`Imagination`'s."""
     rng = np.random.default_rng([seed, step])
-    return Imagination(obs, views, depth_factor).scenes(poses, n, rng, weights=weights,
-                                                        hidden=hidden, hidden_share=hidden_share)
+    im = Imagination(obs, views, depth_factor, clearance=clearance)
+    return im.scenes(poses, n, rng, weights=weights, hidden=hidden, hidden_share=hidden_share)
