@@ -42,13 +42,11 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import shlex
-import sys
 import time
 from dataclasses import replace
 
 import numpy as np
-from speed_search import machine
+from design_run import design_arguments, design_header
 from tqdm import tqdm
 
 from laxray.bench.conditions import get_condition
@@ -173,10 +171,7 @@ def one(job: tuple) -> dict:
 def main(argv: list[str] | None = None) -> int:
     """Run the analysis and print its table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--condition", default="paper")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[7, 13])
-    ap.add_argument("--counts", type=int, nargs="+", default=[8])
-    ap.add_argument("--scenes", type=int, default=50)
+    design_arguments(ap, [8])
     ap.add_argument("--top", type=int, default=12, help="candidate pushes (default 12)")
     ap.add_argument("--poses", type=int, default=16, help="open poses tried (default 16)")
     ap.add_argument("--depth", type=int, default=3, help="oracle's pushes (default 3)")
@@ -185,12 +180,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="occluder layouts drawn per pose for its weight (default 100)")
     ap.add_argument("--clearance", type=float, default=None,
                     help="least gap between the imagined target and bodies (default: none)")
-    ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args(argv)
-    if 0 in args.seeds:
-        ap.error("root seed 0 is the reported one: analyse on design seeds")
-    print(f"machine: {machine()}")
-    print("command: python " + " ".join(shlex.quote(a) for a in sys.argv))
+    design_header(ap, args)
     jobs = [(args.condition, r, n, i, args.top, args.poses, args.depth, args.budget,
              args.layouts, args.clearance)
             for r in args.seeds for n in args.counts for i in range(args.scenes)]

@@ -9,7 +9,8 @@ replaces what the imagined scenes guess by the truth, one part at a time:
 
 * ``imagined``: the policy's own scenes (nothing of the truth);
 * ``true shapes``: every body as it truly is, the hidden ones too, and the target at a
-  surviving pose that no true body overlaps (its pose is still unknown);
+  surviving pose that keeps the generator's gap (``MIN_GAP``) from every true body (its pose
+  is still unknown);
 * ``true target``: the imagined bodies, and the target where it truly stands;
 * ``true scene``: the true scene itself, in every sample.
 
@@ -28,13 +29,11 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import shlex
-import sys
 import time
 from dataclasses import replace
 
 import numpy as np
-from speed_search import machine
+from design_run import design_arguments, design_header
 
 from laxray.bench.conditions import get_condition
 from laxray.bench.runner import scene_seed
@@ -43,7 +42,7 @@ from laxray.policy.hypotheses import Imagination
 from laxray.robot.sensor import sensor_model
 from laxray.scene import Scene
 from laxray.search import search
-from laxray.sim.physics import overlaps
+from laxray.sim.generate import MIN_GAP
 from laxray.sim.world import FossWorld
 
 KNOWS = ("imagined", "true shapes", "true target", "true scene")
@@ -77,9 +76,9 @@ class Knowing(Endgame):
                               rng.choice(len(poses), p=p)]
             moved = replace(target, center=(float(x), float(y)), yaw=float(yaw))
             bodies = tuple(moved if b.id == target.id else b for b in truth.bodies)
-            s = Scene(truth.shelf, truth.camera, bodies, truth.target_id)
-            if not [o for o in overlaps(s) if o[2] > 0.002]:
-                out.append(s)
+            if all(moved.shape.gap(b.shape) >= MIN_GAP for b in truth.bodies
+                   if b.id != target.id):  # the generator's gap between bodies
+                out.append(Scene(truth.shelf, truth.camera, bodies, truth.target_id))
         return out
 
 
@@ -98,21 +97,14 @@ def run_one(job: tuple) -> tuple:
 def main(argv: list[str] | None = None) -> int:
     """Run every row on the same scenes and print the table."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--condition", default="paper")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[7, 13])
-    ap.add_argument("--counts", type=int, nargs="+", default=[6, 8])
-    ap.add_argument("--scenes", type=int, default=50)
+    design_arguments(ap, [6, 8])
     ap.add_argument("--knows", nargs="+", default=list(KNOWS), choices=KNOWS)
     ap.add_argument("--poses", type=int, default=10**9,
                     help="most surviving poses at which the scenes are used (default: always)")
     ap.add_argument("--learned-poses", action="store_true",
                     help="the pose weights of posterior (Endgame(learned_poses=True))")
-    ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args(argv)
-    if 0 in args.seeds:
-        ap.error("root seed 0 is the reported one: analyse on design seeds")
-    print(f"machine: {machine()}")
-    print("command: python " + " ".join(shlex.quote(a) for a in sys.argv))
+    design_header(ap, args)
     kw = {"poses": args.poses}
     if args.learned_poses:
         kw["learned_poses"] = True
