@@ -8,6 +8,8 @@ import sys
 
 from speed_search import machine
 
+from laxray.bench.conditions import get_condition
+
 
 def design_arguments(ap: argparse.ArgumentParser, counts: list[int]) -> None:
     """``--condition``, ``--seeds``, ``--counts`` (default ``counts``), ``--scenes``,
@@ -19,9 +21,22 @@ def design_arguments(ap: argparse.ArgumentParser, counts: list[int]) -> None:
     ap.add_argument("--workers", type=int, default=1)
 
 
-def design_header(ap: argparse.ArgumentParser, args: argparse.Namespace) -> None:
-    """Refuse the benchmark's root seed 0, then print the machine and the command."""
+def design_header(ap: argparse.ArgumentParser, args: argparse.Namespace,
+                  noise: bool = True) -> None:
+    """Refuse the benchmark's root seed 0, an unknown condition, one in another world than
+    FOSS and (without ``noise``) one with a sensor model; then print the machine and the
+    command."""
     if 0 in args.seeds:
         ap.error("root seed 0 is the reported one: analyse on design seeds")
+    try:
+        cond = get_condition(args.condition)
+    except ValueError as e:
+        ap.error(str(e))
+    if cond.world:
+        ap.error(f"condition {cond.name!r} is judged in another world; this analysis runs "
+                 "in FOSS only")
+    if cond.noise and not noise:
+        ap.error(f"condition {cond.name!r} has a sensor model; this analysis takes noiseless "
+                 "conditions only")
     print(f"machine: {machine()}")
     print("command: python " + " ".join(shlex.quote(a) for a in sys.argv))

@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--clearance", type=float, default=None,
                     help="least gap between the imagined target and bodies (default: none)")
     args = ap.parse_args(argv)
-    design_header(ap, args)
+    design_header(ap, args, noise=False)
     jobs = [(args.condition, r, n, i, args.top, args.poses, args.depth, args.budget,
              args.layouts, args.clearance)
             for r in args.seeds for n in args.counts for i in range(args.scenes)]
