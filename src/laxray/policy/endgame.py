@@ -197,7 +197,7 @@ class Endgame(StepSeeded, Reveal):
             made = self.made_here(obs)
         if not made:
             return []
-        keys = {_moved(m) for m in made}
+        keys = self.looped(obs, made)
         return [a for a in self.end_options(obs, views, actions)
                 if _moved(a) in keys and not self._repeats(a, made)]
 

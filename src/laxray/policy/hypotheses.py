@@ -139,11 +139,15 @@ class Imagination:
         factors = rng.uniform(lo, hi, len(self.outlines))
         # deepest first: a body's back is kept clear of the bodies behind it and the target
         order = sorted(range(len(self.outlines)), key=lambda i: -self.outlines[i][1])
-        placed: list[np.ndarray] = [target]
+
+        def fits(hull: np.ndarray, others: list[np.ndarray]) -> bool:
+            return _clear(hull, [target], ttol) and _clear(hull, others, self.tol)
+
+        placed: list[np.ndarray] = []  # the imagined footprints besides the target's
         extra = None
         if hidden is not None:
             extra = self.target_footprint(hidden)
-            if _clear(extra, self.fronts + [target], self.tol):
+            if fits(extra, self.fronts):
                 placed.append(extra)
             else:
                 extra = None
@@ -153,8 +157,7 @@ class Imagination:
             seen_depth = float(xy[:, 1].max()) - y_front
             s = max(factors[i] * self.widths[i] - seen_depth, 0.0)
             hull = _hull(xy, s)
-            while s > 0.002 and not (_clear(hull, placed[1:], self.tol)
-                                     and _clear(hull, placed[:1], ttol)):
+            while s > 0.002 and not fits(hull, placed):
                 s *= 0.5
                 hull = _hull(xy, s)
             if s <= 0.002:

@@ -443,16 +443,18 @@ class Reveal(Policy):
         option). ``made``: those pushes, when :meth:`made_here` has already found them."""
         if not self.break_loops or self._alive is None:
             return actions
-        keys = {_moved(a) for a in (self.made_here(obs) if made is None else made)}
+        keys = self.looped(obs, made)
         left = [a for a in actions if _moved(a) not in keys]
         return left or actions
 
-    def looped(self, obs: Observation) -> set[tuple[str, frozenset[int]]]:
+    def looped(self, obs: Observation, made: list[Action] | None = None,
+               ) -> set[tuple[str, frozenset[int]]]:
         """What the pushes made before from this state did (their direction and the bodies
         they moved, :func:`_moved`): from about the layout ``obs`` shows, with the surviving
         poses :meth:`surviving` found last (with ``break_loops``; else nothing). The state is
-        kept for the push about to be made."""
-        return {_moved(a) for a in self.made_here(obs)}
+        kept for the push about to be made. ``made``: those pushes, when :meth:`made_here`
+        has already found them."""
+        return {_moved(a) for a in (self.made_here(obs) if made is None else made)}
 
     def made_here(self, obs: Observation) -> list[Action]:
         """The pushes made before from this state (with ``break_loops``; else none): from

@@ -31,6 +31,8 @@ CYLINDER_HEIGHT = (0.10, 0.20)
 TARGET_SIZE = (0.07, 0.07, 0.07)
 #: Smallest gap between two generated bodies, metres.
 MIN_GAP = 1e-3
+#: Occluder layouts :func:`generate_scene` tries around one target pose before it draws another.
+LAYOUTS_PER_TARGET = 40
 
 
 class GenerationError(RuntimeError):
@@ -187,6 +189,22 @@ def _place(rng: np.random.Generator, shelf: Shelf, margin: float, kind: str, p: 
     return None
 
 
+def occluder_layout(rng: np.random.Generator, shelf: Shelf, margin: float,
+                    spec: OccluderSpec, target: Body, n: int) -> tuple[Body, ...] | None:
+    """One try of :func:`generate_scene` at placing ``n`` occluders of ``spec`` around
+    ``target`` (ids 1 to ``n``, each kept ``margin`` from the walls and :data:`MIN_GAP` from
+    the bodies before it): the bodies with the target, by id, or None when one found no place.
+    """
+    bodies: list[Body] = [target]
+    for i in range(1, n + 1):
+        kind, p = _random_occluder(rng, i, spec)
+        b = _place(rng, shelf, margin, kind, p, i, default_color(i), bodies, 50)
+        if b is None:
+            return None
+        bodies.append(b)
+    return tuple(sorted(bodies, key=lambda b: b.id))
+
+
 def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None = 0, *,
                    shelf: Shelf | None = None, camera: Camera | None = None,
                    target_size: tuple[float, float, float] = TARGET_SIZE,
@@ -263,23 +281,15 @@ def generate_scene(n_occluders: int, seed: int | np.random.SeedSequence | None =
     margin = blade.thickness
     target_id = n_occluders + 1
     layouts = 0
-    per_target = 40
     while layouts < max_layouts:
         tp = {"size": (tsx, tsy), "yaw": float(rng.uniform(0.0, math.pi)), "height": th}
         target = _place(rng, shelf, margin, "box", tp, target_id, TARGET_COLOR, (), 1)
         if target is None:
             raise GenerationError(f"a {tsx} x {tsy} m target does not fit on the shelf")
-        for _ in range(per_target):
+        for _ in range(LAYOUTS_PER_TARGET):
             layouts += 1
-            bodies: list[Body] = [target]
-            for i in range(1, n_occluders + 1):
-                kind, p = _random_occluder(rng, i, spec)
-                b = _place(rng, shelf, margin, kind, p, i, default_color(i), bodies, 50)
-                if b is None:
-                    break
-                bodies.append(b)
-            else:
-                ordered = tuple(sorted(bodies, key=lambda b: b.id))
+            ordered = occluder_layout(rng, shelf, margin, spec, target, n_occluders)
+            if ordered is not None:
                 scene = Scene(shelf, cam, ordered, target_id)
                 visible, total = target_pixels(scene)
                 if total > 0 and visible <= max_visible * total:
