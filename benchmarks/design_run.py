@@ -1,14 +1,19 @@
-"""The arguments and the header of the analyses run on design scenes (never root seed 0)."""
+"""What the analyses run on design scenes (never root seed 0) share: their arguments, their
+header, and scenes with the target moved."""
 
 from __future__ import annotations
 
 import argparse
 import shlex
 import sys
+from dataclasses import replace
 
+import numpy as np
 from speed_search import machine
 
 from laxray.bench.conditions import get_condition
+from laxray.scene import Scene
+from laxray.sim.generate import MIN_GAP
 
 
 def design_arguments(ap: argparse.ArgumentParser, counts: list[int]) -> None:
@@ -40,3 +45,14 @@ def design_header(ap: argparse.ArgumentParser, args: argparse.Namespace,
                  "conditions only")
     print(f"machine: {machine()}")
     print("command: python " + " ".join(shlex.quote(a) for a in sys.argv))
+
+
+def target_at(truth: Scene, pose: np.ndarray) -> Scene | None:
+    """``truth`` with its target moved to ``pose`` ``(x, y, yaw)``; None where the target
+    would come nearer a body than the generator lets two bodies be (:data:`MIN_GAP`)."""
+    target = truth.target
+    moved = replace(target, center=(float(pose[0]), float(pose[1])), yaw=float(pose[2]))
+    if any(moved.shape.gap(b.shape) < MIN_GAP for b in truth.bodies if b.id != target.id):
+        return None
+    bodies = tuple(moved if b.id == target.id else b for b in truth.bodies)
+    return Scene(truth.shelf, truth.camera, bodies, truth.target_id)

@@ -43,10 +43,9 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import time
-from dataclasses import replace
 
 import numpy as np
-from design_run import design_arguments, design_header
+from design_run import design_arguments, design_header, target_at
 from tqdm import tqdm
 
 from laxray.bench.conditions import get_condition
@@ -56,12 +55,9 @@ from laxray.policy.endgame import Endgame
 from laxray.policy.hypotheses import decision_scenes
 from laxray.render import render, target_pixels, visible_fraction
 from laxray.scene import Scene
-from laxray.sim.generate import MIN_GAP, PAPER_OCCLUDERS, _place, _random_occluder
+from laxray.sim.generate import LAYOUTS_PER_TARGET, PAPER_OCCLUDERS, occluder_layout
 from laxray.sim.physics import Blade, push
 from laxray.sim.planner import plan
-
-#: Occluder layouts the generator tries per target pose before it draws another pose.
-PER_TARGET = 40
 
 
 def hidden_chance(truth: Scene, target, count: int, spec, layouts: int,
@@ -69,49 +65,36 @@ def hidden_chance(truth: Scene, target, count: int, spec, layouts: int,
     """Share of the generator's occluder layouts (``count`` bodies of ``spec``, placed as
     :func:`laxray.sim.generate.generate_scene` places them) that complete around ``target``
     and hide it from the camera."""
-    margin = Blade().thickness
+    margin = Blade().thickness  # generate_scene's, with its default blade
     hid = 0
     for _ in range(layouts):
-        bodies = [target]
-        for i in range(1, count + 1):
-            kind, p = _random_occluder(rng, i, spec)
-            b = _place(rng, truth.shelf, margin, kind, p, i, (0, 0, 255), bodies, 50)
-            if b is None:
-                break
-            bodies.append(b)
-        else:
-            s = Scene(truth.shelf, truth.camera, tuple(sorted(bodies, key=lambda b: b.id)),
-                      target.id)
-            hid += target_pixels(s)[0] == 0
+        bodies = occluder_layout(rng, truth.shelf, margin, spec, target, count)
+        if bodies is not None:
+            hid += target_pixels(Scene(truth.shelf, truth.camera, bodies, target.id))[0] == 0
     return hid / layouts
 
 
 def pose_weight(h: float, layouts: int) -> float:
     """The generator's weight of a target pose hidden with chance ``h``: it keeps a pose for
-    :data:`PER_TARGET` layouts, so a pose is drawn as a scene's with chance ``1 - (1 -
-    h)^PER_TARGET`` and a given hiding layout around it is the one kept with that over ``h``."""
+    ``LAYOUTS_PER_TARGET`` (``n``) layouts, so a pose is drawn as a scene's with chance
+    ``1 - (1 - h)^n`` and a given hiding layout around it is the one kept with that over
+    ``h``."""
     h = max(h, 0.5 / layouts)
-    return (1.0 - (1.0 - h) ** PER_TARGET) / h
+    return (1.0 - (1.0 - h) ** LAYOUTS_PER_TARGET) / h
 
 
 def open_poses(truth: Scene, poses: np.ndarray, n: int, rng: np.random.Generator
                ) -> list[Scene]:
     """Up to ``n`` scenes: the true bodies, the target at a drawn pose of ``poses`` that
-    keeps the generator's gap from every true body and that the camera does not see."""
-    target = truth.target
+    keeps the generator's gap from every true body (:func:`target_at`) and that the camera
+    does not see."""
     out: list[Scene] = []
     for i in rng.permutation(len(poses)):
         if len(out) == n:
             break
-        x, y, yaw = poses[i]
-        moved = replace(target, center=(float(x), float(y)), yaw=float(yaw))
-        bodies = tuple(moved if b.id == target.id else b for b in truth.bodies)
-        s = Scene(truth.shelf, truth.camera, bodies, truth.target_id)
-        if any(moved.shape.gap(b.shape) < MIN_GAP for b in truth.bodies if b.id != target.id):
-            continue  # the generator keeps every body MIN_GAP from the others
-        if target_pixels(s)[0] > 0:
-            continue
-        out.append(s)
+        s = target_at(truth, poses[i])
+        if s is not None and target_pixels(s)[0] == 0:
+            out.append(s)
     return out
 
 
@@ -133,13 +116,12 @@ def one(job: tuple) -> dict:
         return cache[key]
 
     obs = render(truth).without_truth()
-    default = Endgame()
-    perc = ExactPerception()
-    default.reset(perc)
-    choice = default.decide(obs, perc.update(obs))
     policy = Endgame()
-    policy.reset(ExactPerception())
+    perc = ExactPerception()
+    policy.reset(perc)
     views, actions = policy.feasible(obs)
+    # the default's first push (Policy.decide without remembering it), then REVEAL's order
+    choice = policy.choose(obs, perc.update(obs), actions, views) if actions else None
     table, alive = policy.surviving(obs)
     order = policy.order(obs, table, alive, policy.unlooped(obs, actions), views)
     head = order[:top]

@@ -30,19 +30,16 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import time
-from dataclasses import replace
 
 import numpy as np
-from design_run import design_arguments, design_header
+from design_run import design_arguments, design_header, target_at
 
 from laxray.bench.conditions import get_condition
 from laxray.bench.runner import scene_seed
 from laxray.policy.endgame import Endgame
 from laxray.policy.hypotheses import Imagination
 from laxray.robot.sensor import sensor_model
-from laxray.scene import Scene
 from laxray.search import search
-from laxray.sim.generate import MIN_GAP
 from laxray.sim.world import FossWorld
 
 KNOWS = ("imagined", "true shapes", "true target", "true scene")
@@ -72,13 +69,10 @@ class Knowing(Endgame):
         for _ in range(self.samples * 4):
             if len(out) == self.samples or len(poses) == 0:
                 break
-            x, y, yaw = poses[rng.integers(len(poses)) if p is None else
-                              rng.choice(len(poses), p=p)]
-            moved = replace(target, center=(float(x), float(y)), yaw=float(yaw))
-            bodies = tuple(moved if b.id == target.id else b for b in truth.bodies)
-            if all(moved.shape.gap(b.shape) >= MIN_GAP for b in truth.bodies
-                   if b.id != target.id):  # the generator's gap between bodies
-                out.append(Scene(truth.shelf, truth.camera, bodies, truth.target_id))
+            s = target_at(truth, poses[rng.integers(len(poses)) if p is None else
+                                       rng.choice(len(poses), p=p)])
+            if s is not None:  # the generator's gap from every body kept
+                out.append(s)
         return out
 
 
