@@ -20,7 +20,8 @@ from laxray.search import search
 def test_registry_and_arguments():
     assert make_policy("endgame").name == "endgame"
     for bad in ({"poses": -1}, {"samples": 0}, {"top": 0}, {"later": 1.5}, {"depth": 0},
-                {"margin": -0.1}, {"end_insertions": (0.0,)}, {"end_margin": -0.01}):
+                {"margin": -0.1}, {"end_insertions": (0.0,)}, {"end_margin": -0.01},
+                {"stall": -1}, {"fruitless": "bodys"}, {"fruitless_after": 0}):
         with pytest.raises(ValueError):
             Endgame(**bad)
 
@@ -28,6 +29,28 @@ def test_registry_and_arguments():
 def test_without_an_endgame_it_is_reveal():
     scene = generate_scene(6, 5)
     assert search(scene, Endgame(poses=0)).actions == search(scene, Reveal()).actions
+
+
+def test_with_stall_the_endgame_is_played_after_pushes_that_ruled_out_nothing():
+    many, few = np.arange(500), np.arange(10)
+    pol, off = Endgame(stall=2), Endgame()
+    for p in (pol, off):
+        p.reset(ExactPerception())
+        assert p._in_endgame(few) and not p._in_endgame(many)
+        assert not p._in_endgame(few[:0])
+    # the run is counted from the observations: a push after which the same poses survive
+    scene = generate_scene(6, 5)
+    obs = render(scene).without_truth()
+    pol.reset(ExactPerception())
+    views, actions = pol.feasible(obs)
+    for k in range(3):
+        _, poses = pol.surviving(obs)
+        pol.fruitful(actions)
+        assert pol._fruitless_run == k
+        assert pol._in_endgame(poses) == (k >= 2 or len(poses) <= pol.poses)
+        pol.remember(actions[0], views)
+        pol.feasible(obs)
+    assert off._fruitless_run == 0
 
 
 def test_the_endgame_offers_each_blade_depth_and_the_push_up_to_the_wall():

@@ -156,3 +156,57 @@ def test_break_loops_drops_a_push_repeated_with_the_same_poses_from_the_same_lay
     off.remember(a, views)
     off.surviving(obs1)
     assert off.unlooped(obs1, actions) == actions
+
+
+def test_fruitless_bars_the_body_of_a_push_that_ruled_out_no_pose():
+    obs = render(hidden_row()).without_truth()
+    pol = Reveal(fruitless="label")
+    pol.reset(ExactPerception())
+    views, actions = pol.feasible(obs)
+    pol.surviving(obs)
+    assert pol.fruitful(actions) == actions  # no push made yet
+    a = right_push(obs, reveal=True)
+    pol.remember(a, views)
+    pol.feasible(obs)
+    pol.surviving(obs)  # the same poses: the push ruled out none
+    left = pol.fruitful(actions)
+    assert left and all(p.label != a.label for p in left)
+    assert all(p in left for p in actions if p.label != a.label)
+    # kept between calls (laxray plan), and given up once a push rules out a pose
+    meta, arrays = pol.episode_state()
+    again = Reveal(fruitless="label")
+    again.reset(ExactPerception())
+    again.restore_episode(meta, arrays)
+    assert again._barred == {a.label}
+    pol.remember(left[0], views)
+    pol.feasible(obs)
+    pol.surviving(obs)
+    pol._alive[np.flatnonzero(pol._alive)[0]] = False
+    assert pol.fruitful(actions) == actions
+    # every push barred: all kept (a push is still made)
+    pol.reset(ExactPerception())
+    pol.feasible(obs)
+    pol.surviving(obs)
+    only = [p for p in actions if p.label == a.label]
+    pol.fruitful(only)
+    pol.remember(only[0], views)
+    pol.surviving(obs)
+    assert pol.fruitful(only) == only
+
+
+def test_fruitless_after_waits_for_pushes_in_a_row_and_is_off_by_default():
+    obs = render(hidden_row()).without_truth()
+    for kw, barred_after in (({"fruitless": "label", "fruitless_after": 2}, 2), ({}, None)):
+        pol = Reveal(**kw)
+        pol.reset(ExactPerception())
+        views, actions = pol.feasible(obs)
+        a = right_push(obs, reveal=True)
+        for k in range(1, 4):
+            pol.surviving(obs)
+            left = pol.fruitful(actions)
+            if barred_after is not None and k > barred_after:
+                assert all(p.label != a.label for p in left)
+            else:
+                assert left == actions
+            pol.remember(a, views)
+            pol.feasible(obs)

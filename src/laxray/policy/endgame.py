@@ -104,6 +104,12 @@ class Endgame(StepSeeded, Reveal):
     clearance : float or None
         Least gap (metres) between the imagined target and every imagined body
         (:class:`~laxray.policy.hypotheses.Imagination`); None lets them overlap by 2 mm.
+    stall : int
+        Also play the endgame, whatever the number of poses alive, once this many pushes in a
+        row have ruled out no pose (0: never). Such a search is going round pushes whose
+        predicted reveal does not come true (REVEAL's prediction shows the empty shelf where
+        something stands), and the imagined scenes, which simulate what the seen bodies do,
+        are a second opinion.
     seed : int
         Seed of the scenes drawn (with the decision's step).
     blade : BladeSpec, optional
@@ -119,7 +125,7 @@ class Endgame(StepSeeded, Reveal):
                  end_retry: float | None = 0.005,
                  early_retry: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
-                 clearance: float | None = None, seed: int = 0,
+                 clearance: float | None = None, stall: int = 0, seed: int = 0,
                  blade: BladeSpec | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
         if poses < 0:
@@ -158,9 +164,23 @@ class Endgame(StepSeeded, Reveal):
         if clearance is not None and not clearance >= 0.0:
             raise ValueError(f"clearance must be >= 0 or None, got {clearance}")
         self.clearance = None if clearance is None else float(clearance)
+        if stall < 0:
+            raise ValueError(f"stall must be >= 0, got {stall}")
+        self.stall = int(stall)
         self.seed = int(seed)
         self._blade = model_blade(blade)
         self.name = "endgame"
+
+    def _tracks_fruit(self) -> bool:
+        return self.stall > 0 or super()._tracks_fruit()
+
+    def _in_endgame(self, poses: np.ndarray) -> bool:
+        """Whether this decision is played as the endgame: at most ``poses`` poses alive, or
+        (with ``stall``) that many pushes in a row have ruled out none."""
+        if not len(poses):
+            return False
+        return len(poses) <= self.poses or (self.stall > 0
+                                            and self._fruitless_run >= self.stall)
 
     def reset(self, perception: Perception | None = None) -> None:
         """Start a new episode."""
@@ -277,7 +297,8 @@ class Endgame(StepSeeded, Reveal):
         table, poses = self.surviving(obs)
         made = self.made_here(obs)  # once: the loop rule, the retries and the widened set
         actions = self.unlooped(obs, actions, made)
-        if self.early_retry and not 0 < len(poses) <= self.poses:
+        endgame = self._in_endgame(poses)  # after unlooped: the run of fruitless pushes
+        if self.early_retry and not endgame:
             actions = actions + self.retries(obs, views, actions, made)
         self._memo = {}  # the ordinary pushes' predictions and values serve both rankings
         try:
@@ -287,7 +308,7 @@ class Endgame(StepSeeded, Reveal):
             if not ranked:
                 return None
             choice = ranked[order[0]][3]  # REVEAL's
-            if not 0 < len(poses) <= self.poses:
+            if not endgame:
                 return choice
             extra = self.end_options(obs, views, actions)
             if extra and self.end_loops:

@@ -219,6 +219,16 @@ class Reveal(Policy):
         push since: the search decides from the frame and the poses, so back in that state it
         would make the same push and go round the same loop until its budget is spent
         (docs/robustness.md, "Loops").
+    fruitless : {None, "label", "bodies"}
+        After a push that ruled out no pose, offer no push of its body (``"label"``) or of
+        any body it was planned to move (``"bodies"``) until a push rules out a pose again,
+        while another push is left. A push whose predicted reveal did not come true was
+        stopped short of it by something the frame does not show (a body behind, often), and
+        pushing the same body back or on is predicted by the same illusion (docs/endgame.md,
+        "Pushes that ruled out nothing"). None: off (an option under trial).
+    fruitless_after : int
+        With ``fruitless``: bar the bodies only once this many pushes in a row have ruled out
+        no pose.
     pose_prior : bool
         Weigh the surviving poses by the chance that no seen body reaches back to them
         (:func:`~laxray.policy.pose_prior.pose_weights`: a body is about as deep as it is
@@ -273,6 +283,7 @@ class Reveal(Policy):
                  lookahead_risk: bool = False, seen_target: bool = False,
                  blade_pad: float = 0.0, break_loops: bool = True,
                  edge_margin: float = 0.0, edge_pad: float = 0.0, max_group: int = 3,
+                 fruitless: str | None = None, fruitless_after: int = 1,
                  pose_prior: bool = False, prior_depth: tuple[float, float] = (0.7, 1.3),
                  prior_floor: float = 0.1, stops: bool = False, learned_poses: bool = False,
                  weighted_risk: bool | None = None, pose_temper: float = 1.0,
@@ -322,6 +333,12 @@ class Reveal(Policy):
         self.edge_margin = float(edge_margin)
         self.edge_pad = float(edge_pad)
         self.max_group = int(max_group)
+        if fruitless not in (None, "label", "bodies"):
+            raise ValueError(f"fruitless must be None, 'label' or 'bodies', got {fruitless!r}")
+        self.fruitless = fruitless
+        if fruitless_after < 1:
+            raise ValueError(f"fruitless_after must be at least 1, got {fruitless_after}")
+        self.fruitless_after = int(fruitless_after)
         if not 0.0 < prior_depth[0] <= prior_depth[1]:
             raise ValueError(f"prior_depth must be a range 0 < low <= high, got {prior_depth}")
         if not 0.0 <= prior_floor <= 1.0:
@@ -371,6 +388,12 @@ class Reveal(Policy):
         self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
         self._states: list[tuple[np.ndarray, np.ndarray, Action]] = []  # frame, poses, push
         self._state: tuple[np.ndarray, np.ndarray] | None = None  # the current decision's
+        # with ``fruitless``: the poses alive when the last push was chosen, that push, and
+        # the bodies left out since the last push that ruled out a pose
+        self._fruit: tuple[np.ndarray, Action] | None = None
+        self._fruit_alive: np.ndarray | None = None
+        self._barred: set[int] = set()
+        self._fruitless_run = 0  # pushes in a row that ruled out no pose
         # what :meth:`ranked` worked out per push, kept while a subclass ranks several sets
         # of pushes from one frame (None: nothing kept)
         self._memo: dict | None = None
@@ -378,7 +401,10 @@ class Reveal(Policy):
     def episode_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         """:meth:`Policy.episode_state`, and the poses that survived every view so far
         (``alive``) and, with ``break_loops``, the states pushes were made from
-        (``loop_depth``, ``loop_alive`` and ``meta["loops"]``, the pushes).
+        (``loop_depth``, ``loop_alive`` and ``meta["loops"]``, the pushes), and with
+        ``fruitless`` the poses alive when the last push was chosen (``fruit_alive``), that
+        push (``meta["fruit_push"]``), the bodies barred (``meta["barred"]``) and how many pushes
+        in a row ruled out no pose (``meta["fruitless_run"]``).
 
         Raises
         ------
@@ -396,10 +422,18 @@ class Reveal(Policy):
             arrays["loop_depth"] = np.stack([d for d, _, _ in self._states])
             arrays["loop_alive"] = np.stack([live for _, live, _ in self._states])
             meta["loops"] = [a.to_dict() for _, _, a in self._states]
+        if self._fruit is not None:
+            arrays["fruit_alive"] = np.asarray(self._fruit[0], bool)
+            meta["fruit_push"] = self._fruit[1].to_dict()
+        if self._barred:
+            meta["barred"] = sorted(int(b) for b in self._barred)
+        if self._fruitless_run:
+            meta["fruitless_run"] = int(self._fruitless_run)
         return meta, arrays
 
     def restore_episode(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
-        """:meth:`Policy.restore_episode`, and the surviving poses and the loop states."""
+        """:meth:`Policy.restore_episode`, and the surviving poses, the loop states and (with
+        ``fruitless``) the last push and the bodies barred."""
         super().restore_episode(meta, arrays)
         if "alive" in arrays:
             self._alive = np.asarray(arrays["alive"], bool)
@@ -408,6 +442,11 @@ class Reveal(Policy):
             depth, alive = arrays["loop_depth"], arrays["loop_alive"]
             self._states = [(np.asarray(depth[i], np.float32), np.asarray(alive[i], bool),
                              Action.from_dict(a)) for i, a in enumerate(loops)]
+        if "fruit_push" in meta and "fruit_alive" in arrays:
+            self._fruit = (np.asarray(arrays["fruit_alive"], bool),
+                           Action.from_dict(meta["fruit_push"]))
+        self._barred = {int(b) for b in meta.get("barred", [])}
+        self._fruitless_run = int(meta.get("fruitless_run", 0))
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """:meth:`Policy.feasible`, after taking the frame into the background memory (with
@@ -429,6 +468,9 @@ class Reveal(Policy):
         if self.break_loops and self._state is not None:
             self._states.append((*self._state, action))
             self._state = None
+        if self._tracks_fruit() and self._fruit_alive is not None:
+            self._fruit = (self._fruit_alive, action)
+            self._fruit_alive = None
         if self.experience:
             self._experience.made(action)
         if self.background_memory:
@@ -441,10 +483,43 @@ class Reveal(Policy):
         ``break_loops``): about the layout ``obs`` shows, and the surviving poses
         :meth:`surviving` found last. All of them when every one does (or without the
         option). ``made``: those pushes, when :meth:`made_here` has already found them."""
+        actions = self.fruitful(actions)
         if not self.break_loops or self._alive is None:
             return actions
         keys = self.looped(obs, made)
         left = [a for a in actions if _moved(a) not in keys]
+        return left or actions
+
+    def _tracks_fruit(self) -> bool:
+        """Whether the pushes that ruled out no pose are counted (``fruitless``)."""
+        return self.fruitless is not None
+
+    def fruitful(self, actions: list[Action]) -> list[Action]:
+        """``actions`` less those that push a body barred by ``fruitless``: after a push that
+        ruled out no pose, its body (``"label"``) or every body it was planned to move
+        (``"bodies"``) is barred until a push rules out a pose again, once
+        ``fruitless_after`` pushes in a row have ruled out none. All of them when every one
+        is barred (or without the option)."""
+        if not self._tracks_fruit() or self._alive is None:
+            return actions
+        if self._fruit is not None:
+            before, made = self._fruit
+            if len(before) == len(self._alive) and np.array_equal(before, self._alive):
+                self._barred |= ({made.label} if self.fruitless != "bodies"
+                                 else {made.label, *made.group})
+                self._fruitless_run += 1
+            else:
+                self._barred = set()
+                self._fruitless_run = 0
+            self._fruit = None
+        self._fruit_alive = self._alive.copy()
+        if (self.fruitless is None or not self._barred
+                or self._fruitless_run < self.fruitless_after):
+            return actions
+        if self.fruitless == "label":
+            left = [a for a in actions if a.label not in self._barred]
+        else:
+            left = [a for a in actions if not ({a.label, *a.group} & self._barred)]
         return left or actions
 
     def looped(self, obs: Observation, made: list[Action] | None = None,
