@@ -11,10 +11,10 @@ from hypothesis import strategies as st
 from laxray import generate_scene, render
 from laxray.perception.belief import ExactPerception
 from laxray.policy import make_policy
-from laxray.policy.actions import body_views, predict
+from laxray.policy.actions import BodyView, body_views, predict
 from laxray.policy.base import DEFAULT_POLICY
 from laxray.policy.foresight import Foresight
-from laxray.policy.hypotheses import Imagination, simplified
+from laxray.policy.hypotheses import SLIVER, Imagination, simplified
 from laxray.search import search
 from laxray.sim.physics import overlaps
 
@@ -84,6 +84,28 @@ def test_an_imagined_body_reaches_back_by_its_drawn_depth():
     assert max(depths) - min(depths) > 0.01
     with pytest.raises(ValueError, match="depth_factor"):
         Imagination(obs, views, depth_factor=(0.0, 1.0))
+
+
+def test_a_body_seen_as_a_line_gets_a_sliver_that_the_target_keeps_off():
+    # a body of which the camera shows only a row of points at one depth (a face seen
+    # edge-on from above, say): its footprint is that row with a sliver of depth, and the
+    # target is not imagined inside the sliver
+    s = make_scene([box(1, 0.0, 0.2, sx=0.06, sy=0.06), box(2, 0.2, 0.5, sx=0.07, sy=0.07,
+                                                             h=0.07)], target_id=2)
+    obs = render(s).without_truth()
+    row = np.array([[x, 0.3, 0.05] for x in np.linspace(-0.03, 0.03, 7)])
+    line = BodyView(5, np.arange(len(row)), row)
+    im = Imagination(obs, [line], depth_factor=(0.01, 0.01), clearance=0.0)
+    sc = im.scene(np.array([0.2, 0.5, 0.0]), np.random.default_rng(0))
+    x0, y0, x1, y1 = sc.body(5).shape.bounds
+    assert (x0, x1) == pytest.approx((-0.03, 0.03), abs=1e-6)
+    assert y1 - y0 == pytest.approx(SLIVER, abs=1e-6)
+    # a target pose whose front runs 2.5 mm into the sliver (behind the seen row) is refused
+    half = 0.035
+    assert im.scene(np.array([0.0, 0.3 + 0.003 + half - 0.0005, 0.0]),
+                    np.random.default_rng(0)) is None
+    assert im.scene(np.array([0.0, 0.3 + SLIVER + half + 0.001, 0.0]),
+                    np.random.default_rng(0)) is not None
 
 
 def test_simplified_keeps_a_convex_polygon_within_its_budget():

@@ -76,9 +76,22 @@ def simplified(hull: np.ndarray, max_vertices: int) -> np.ndarray:
     return np.array(h, dtype=np.float64)
 
 
+#: Depth (metres) given to a body whose seen points span no area (seen as a line or a point).
+SLIVER = 0.004
+
+
 def _hull(xy: np.ndarray, s: float, max_vertices: int = 8) -> np.ndarray:
+    """The convex footprint of ``xy`` and of ``xy`` moved ``s`` into the shelf; where that
+    spans no area (a body seen as a line or a point), ``xy`` with a :data:`SLIVER` of depth
+    (and a sliver of width where it is a line into the shelf)."""
     pts = xy if s <= 0 else np.concatenate([xy, xy + np.array([0.0, s])])
-    return simplified(convex_hull(np.ascontiguousarray(pts)), max_vertices)
+    hull = simplified(convex_hull(np.ascontiguousarray(pts)), max_vertices)
+    for shifts in ([(0.0, SLIVER)], [(0.0, SLIVER), (SLIVER, 0.0)]):
+        if len(hull) >= 3:
+            break
+        grown = np.concatenate([pts] + [pts + np.array(d) for d in shifts])
+        hull = simplified(convex_hull(np.ascontiguousarray(grown)), max_vertices)
+    return hull
 
 
 def _clear(hull: np.ndarray, others: list[np.ndarray], tol: float) -> bool:
@@ -165,10 +178,8 @@ class Imagination:
             hulls[i] = hull
             placed.append(hull)
         bodies = []
-        for i, (xy, _, height) in enumerate(self.outlines):
+        for i, (_, _, height) in enumerate(self.outlines):
             hull = hulls[i]
-            if len(hull) < 3:  # a body seen as a line: give it a sliver of depth
-                hull = _hull(np.concatenate([xy, xy + np.array([0.0, 0.004])]), 0.0)
             bodies.append(Body(self.labels[i], "prism", max(height, 0.01),
                                footprint=tuple((float(x), float(y)) for x, y in hull)))
         sx, sy, th = self.obs.target_size
