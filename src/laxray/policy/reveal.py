@@ -225,7 +225,7 @@ class Reveal(Policy):
         while another push is left. A push whose predicted reveal did not come true was
         stopped short of it by something the frame does not show (a body behind, often), and
         pushing the same body back or on is predicted by the same illusion (docs/endgame.md,
-        "Pushes that ruled out nothing"). None: off (an option under trial).
+        "Tried on 2026-12-20 (6)"). None: off (an option under trial).
     fruitless_after : int
         With ``fruitless``: bar the bodies only once this many pushes in a row have ruled out
         no pose.
