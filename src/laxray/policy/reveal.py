@@ -391,7 +391,6 @@ class Reveal(Policy):
         # with ``fruitless``: the poses alive when the last push was chosen, that push, and
         # the bodies left out since the last push that ruled out a pose
         self._fruit: tuple[np.ndarray, Action] | None = None
-        self._fruit_alive: np.ndarray | None = None
         self._barred: set[int] = set()
         self._fruitless_run = 0  # pushes in a row that ruled out no pose
         # what :meth:`ranked` worked out per push, kept while a subclass ranks several sets
@@ -468,9 +467,8 @@ class Reveal(Policy):
         if self.break_loops and self._state is not None:
             self._states.append((*self._state, action))
             self._state = None
-        if self._tracks_fruit() and self._fruit_alive is not None:
-            self._fruit = (self._fruit_alive, action)
-            self._fruit_alive = None
+        if self._tracks_fruit() and self._alive is not None:
+            self._fruit = (self._alive.copy(), action)  # the poses it was chosen with
         if self.experience:
             self._experience.made(action)
         if self.background_memory:
@@ -512,7 +510,6 @@ class Reveal(Policy):
                 self._barred = set()
                 self._fruitless_run = 0
             self._fruit = None
-        self._fruit_alive = self._alive.copy()
         if (self.fruitless is None or not self._barred
                 or self._fruitless_run < self.fruitless_after):
             return actions
