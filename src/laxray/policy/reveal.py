@@ -90,6 +90,7 @@ from .options import push_options
 from .pose_model import PoseModel, shipped_pose_model
 from .pose_prior import pose_weights
 from .risk import RiskModel, push_features, shipped_risk_model
+from .solid import Columns, floor_points, inside_seen
 from .sweeps import _collisions, push_sweep
 
 
@@ -229,6 +230,18 @@ class Reveal(Policy):
     fruitless_after : int
         With ``fruitless``: bar the bodies only once this many pushes in a row have ruled out
         no pose.
+    solid : bool
+        Rule out every pose that would put the target over a point the camera sees on a body
+        (:func:`~laxray.policy.solid.inside_seen`): bodies stand on the floor, so the floor
+        below a seen point is taken, and the tops the camera sees mark whole footprints.
+    solid_margin : float
+        With ``solid``: metres the target's footprint is shrunk by on every side for that
+        test (mixed pixels at the target's edge, depth noise).
+    solid_fill : bool
+        Predict the pixels a push vacates as showing the columns below the seen points of
+        the bodies it does not move (:class:`~laxray.policy.solid.Columns`), where there are
+        any, instead of the empty shelf: a tall body seen over the one pushed away is seen
+        below that, too.
     pose_prior : bool
         Weigh the surviving poses by the chance that no seen body reaches back to them
         (:func:`~laxray.policy.pose_prior.pose_weights`: a body is about as deep as it is
@@ -284,6 +297,7 @@ class Reveal(Policy):
                  blade_pad: float = 0.0, break_loops: bool = True,
                  edge_margin: float = 0.0, edge_pad: float = 0.0, max_group: int = 3,
                  fruitless: str | None = None, fruitless_after: int = 1,
+                 solid: bool = False, solid_margin: float = 0.005, solid_fill: bool = False,
                  pose_prior: bool = False, prior_depth: tuple[float, float] = (0.7, 1.3),
                  prior_floor: float = 0.1, stops: bool = False, learned_poses: bool = False,
                  weighted_risk: bool | None = None, pose_temper: float = 1.0,
@@ -343,6 +357,11 @@ class Reveal(Policy):
             raise ValueError(f"prior_depth must be a range 0 < low <= high, got {prior_depth}")
         if not 0.0 <= prior_floor <= 1.0:
             raise ValueError(f"prior_floor must be in [0, 1], got {prior_floor}")
+        if solid_margin < 0:
+            raise ValueError(f"solid_margin must be >= 0, got {solid_margin}")
+        self.solid = bool(solid)
+        self.solid_margin = float(solid_margin)
+        self.solid_fill = bool(solid_fill)
         self.pose_prior = bool(pose_prior)
         self.prior_depth = (float(prior_depth[0]), float(prior_depth[1]))
         self.prior_floor = float(prior_floor)
@@ -383,6 +402,7 @@ class Reveal(Policy):
         super().reset(perception)
         self._alive: np.ndarray | None = None
         self._memory.reset()
+        self._columns: dict[int, tuple[Observation, Columns]] = {}  # frame id: its columns
         self._experience.reset()
         self._swept: tuple[np.ndarray, tuple[int, ...]] | None = None  # the last push's
         self._behind: tuple[Observation, np.ndarray] | None = None  # the frame, its memory
@@ -592,6 +612,13 @@ class Reveal(Policy):
         else:
             table = occ.table(obs)
         keep = occ.consistency(obs, table).keep
+        if self.solid:  # no target where a seen body stands
+            which = np.flatnonzero(keep)
+            bad = inside_seen(table.poses, which, obs.target_size,
+                              floor_points(body_views(obs)), self.solid_margin)
+            if len(which) and not bad.all():
+                keep = keep.copy()
+                keep[which[bad]] = False
         self._view_keep = keep  # the poses the current view alone leaves open
         if not self.memory or self._alive is None or len(self._alive) != len(keep):
             alive = keep
@@ -652,8 +679,23 @@ class Reveal(Policy):
             bg = background
             if bg is not None and self.memory_sweep:  # what the push runs into goes along
                 bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
+            if self.solid_fill:  # the columns of the bodies it leaves, where it vacates
+                col = self.columns(obs, by_label).fill({a.label, *a.group})
+                bg = col if bg is None else np.fmin(bg, col)
             pred = predict(obs, a, by_label[a.label], background=bg)
         return pred
+
+    def columns(self, obs: Observation, by_label: dict[int, BodyView]) -> Columns:
+        """The seen bodies' columns of a frame (:class:`~laxray.policy.solid.Columns`), kept
+        while the frame is among the last ones asked about."""
+        hit = self._columns.get(id(obs))
+        if hit is not None and hit[0] is obs:
+            return hit[1]
+        if len(self._columns) >= 64:
+            self._columns.clear()
+        col = Columns(obs, list(by_label.values()))
+        self._columns[id(obs)] = (obs, col)
+        return col
 
     def _score(self, obs: Observation, table: PoseTable, poses: np.ndarray, a: Action,
                pred: Observation, by_label: dict[int, BodyView],
