@@ -81,7 +81,7 @@ def episode(cond, count: int, seed: int, policy: str, noiseless: bool = False):
     """Search the condition's scene (with its sensor model unless ``noiseless``)."""
     scene = cond.scene(count, seed)
     noise = None if noiseless else sensor_model(cond.noise)
-    pol = Recording(**OPTIONS) if policy == "reveal" else make_policy(policy)
+    pol = Recording(**OPTIONS) if policy == "reveal" else make_policy(policy, **OPTIONS)
     ep = search(scene, pol, "exact", 10, 0.9, noise=noise, noise_seed=seed, world_seed=seed)
     return scene, ep, getattr(pol, "trace", [])
 
@@ -139,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=int, default=4000, help="oracle's pushes per state")
     ap.add_argument("--list", action="store_true", help="print every failure")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                    help="Reveal options (with --policy reveal), e.g. turn_step=false")
+                    help="options of the policy (Reveal's, or those of --policy), e.g. "
+                         "turn_step=false")
     args = ap.parse_args(argv)
     OPTIONS.update(parse_option(t) for t in args.set)
     if 0 in args.seeds:

@@ -106,25 +106,53 @@ def test_a_tall_body_seen_over_a_short_one_fills_what_the_short_one_vacates():
     assert not np.isfinite(Columns(obs, views).fill({1, 2})).any()
 
 
-@settings(max_examples=10, deadline=None)
-@given(st.integers(0, 100_000))
-def test_the_columns_are_no_deeper_than_what_is_behind_a_removed_body(seed):
+def test_the_columns_are_no_deeper_than_what_is_behind_a_removed_body():
     import dataclasses
 
-    scene = get_condition("held-out-shapes").scene(8, seed)
-    obs = render(scene).without_truth()
+    errs = []
+    for seed in (891, 2200, 4001, 4002, 4003, 4004):  # 891, 2200: the worst hypothesis drew
+        scene = get_condition("held-out-shapes").scene(8, seed)
+        obs = render(scene).without_truth()
+        views = body_views(obs)
+        cols = Columns(obs, views)
+        for v in views:
+            fill = cols.fill({v.label}, v.pixels).ravel()[v.pixels]
+            rest = dataclasses.replace(scene, bodies=tuple(b for b in scene.bodies
+                                                           if b.id != v.label))
+            truth = render(rest).depth.ravel()[v.pixels]
+            ok = np.isfinite(fill)
+            errs.append(truth[ok] - fill[ok])
+    err = np.concatenate(errs)
+    # what the columns show stands there: the camera sees it, or something nearer (a pixel
+    # on a face seen at a slant may be a centimetre off; benchmarks/solid_poses.py)
+    assert len(err) > 1000
+    assert (err <= 0.005).mean() >= 0.95 and (err <= 0.01).mean() >= 0.98
+    assert (err <= 0.05).all()
+
+
+def test_the_fill_at_some_pixels_is_the_whole_fill_there():
+    obs = render(get_condition("held-out-shapes").scene(8, 31)).without_truth()
     views = body_views(obs)
     cols = Columns(obs, views)
-    errs = []
-    for v in views:
-        fill = cols.fill({v.label}).ravel()[v.pixels]
-        rest = dataclasses.replace(scene, bodies=tuple(b for b in scene.bodies
-                                                       if b.id != v.label))
-        truth = render(rest).depth.ravel()[v.pixels]
-        ok = np.isfinite(fill)
-        errs.append(truth[ok] - fill[ok])
-    err = np.concatenate(errs)
-    # what the columns show stands there (the camera sees it, or something nearer)
-    # (over 30 scenes of 8 occluders: 0.2 % of the pixels more than 5 mm deeper, 3 cm at most)
-    assert (err <= 0.005).mean() >= 0.95 if len(err) else True
-    assert (err <= 0.05).all()
+    for v in views[:3]:
+        whole, who = cols.nearest({v.label})
+        part, pwho = cols.nearest({v.label}, v.pixels)
+        assert np.array_equal(whole.ravel()[v.pixels], part.ravel()[v.pixels])
+        assert np.array_equal(who.ravel()[v.pixels], pwho.ravel()[v.pixels])
+        rest = np.setdiff1d(np.arange(whole.size), v.pixels)
+        assert np.isinf(part.ravel()[rest]).all() and not pwho.ravel()[rest].any()
+
+
+def test_a_lone_point_counts_only_without_support():
+    from laxray.policy.actions import BodyView
+
+    cluster = np.array([[0.0, 0.2, 0.1], [0.002, 0.2, 0.1], [0.0, 0.202, 0.1]])
+    lone = np.array([[0.1, 0.3, 0.18]])
+    views = [BodyView(1, np.arange(3), cluster), BodyView(2, np.arange(1), lone)]
+    assert len(floor_points(views)) == 4
+    kept = floor_points(views, support=2)
+    assert len(kept) == 3 and not np.isclose(kept[:, 0], 0.1).any()
+    with pytest.raises(ValueError, match="support"):
+        floor_points(views, support=0)
+    with pytest.raises(ValueError, match="solid_support"):
+        Reveal(solid_support=0)

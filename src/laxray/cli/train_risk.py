@@ -48,6 +48,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="search with reveal's learned pose weights and its risk features "
                         "weighted by them: a model for Reveal(learned_poses=True) (the "
                         "shipped risk-poses.json)")
+    p.add_argument("--solid", action="store_true",
+                   help="search with the poses over seen body points ruled out: a model for "
+                        "Reveal(solid=True)")
     add_training_run_options(p)
     p.set_defaults(func=cmd_train_risk)
     return p
@@ -66,7 +69,7 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     try:
         spec = RiskSpec(tuple(args.seeds), tuple(args.counts), args.scenes, args.top,
                         args.depth, conditions=tuple(args.conditions),
-                        learned_poses=args.learned_poses)
+                        learned_poses=args.learned_poses, solid=args.solid)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     model = run_training(
@@ -80,6 +83,7 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     print(f"wrote {out}: {m['rows']} pushes labelled ({m['lost']} lost) from "
           f"{len(spec.jobs())} scenes; held-out AUC "
           f"{'n/a (one seed)' if held is None else f'{held:.3f}'}")
-    poses = "learned_poses=True, " if args.learned_poses else ""
+    poses = ("learned_poses=True, " if args.learned_poses else "") + \
+        ("solid=True, " if args.solid else "")
     print(f"use it: Reveal({poses}risk_model={str(out)!r}) (laxray.policy.reveal)")
     return 0

@@ -67,6 +67,9 @@ class RiskSpec:
     learned_poses : bool
         Search with ``reveal``'s learned pose weights and its risk features weighted by them
         (``Reveal(learned_poses=True, weighted_risk=True)``), for a model that policy uses.
+    solid : bool
+        Search with the poses over seen body points ruled out (``Reveal(solid=True)``), so
+        that the risk features' pose shares are those such a policy computes.
     """
 
     seeds: tuple[int, ...] = DEFAULT_SEEDS
@@ -79,6 +82,7 @@ class RiskSpec:
     success: float = 0.9
     conditions: tuple[str, ...] = (PAPER,)
     learned_poses: bool = False
+    solid: bool = False
 
     def __post_init__(self) -> None:
         check_scenes(self.seeds, self.counts, self.conditions, noise=False)
@@ -102,7 +106,8 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
     """
     condition, seed, count, index = job
     scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
-    policy = Reveal(risk=0.0, learned_poses=spec.learned_poses)  # weighted risk with them
+    # weighted risk with learned poses
+    policy = Reveal(risk=0.0, learned_poses=spec.learned_poses, solid=spec.solid)
     policy.reset(ExactPerception())
     rows, lost = [], []
     for _ in range(spec.max_steps):

@@ -67,12 +67,19 @@ and ``held-out-shapes`` (docs/endgame.md, "Tried on 2026-12-19 (2)"). So are lea
 weights (``learned_poses``: :class:`~laxray.policy.pose_model.PoseModel`, how the view hides
 each pose, fitted on FOSS searches whose target is known), which the policy ``posterior`` uses:
 about a fifth of a push fewer in every condition, a few targets fewer off the paper's scenes
-(docs/posterior.md).
+(docs/posterior.md). So is what a seen point says about the floor below it
+(:mod:`laxray.policy.solid`): no pose over a point the camera sees on a body (``solid``; about
+half the poses a first view leaves open) and a push's vacated pixels predicted to show the
+columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.05 to 0.11 pushes fewer
+on the design and fresh scenes of ``paper`` and ``held-out-shapes`` and finds as many targets
+or a few more; it is not yet checked in the other conditions and MuJoCo (docs/endgame.md,
+"Tried on 2026-12-21").
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from typing import Any
 
 import numba as nb
@@ -237,6 +244,10 @@ class Reveal(Policy):
     solid_margin : float
         With ``solid``: metres the target's footprint is shrunk by on every side for that
         test (mixed pixels at the target's edge, depth noise).
+    solid_support : int
+        With ``solid``: a seen point counts only where at least this many of the nine 2 mm
+        floor cells around it hold one (:func:`~laxray.policy.solid.floor_points`); 1: every
+        point.
     solid_fill : bool
         Predict the pixels a push vacates as showing the columns below the seen points of
         the bodies it does not move (:class:`~laxray.policy.solid.Columns`), where there are
@@ -297,7 +308,8 @@ class Reveal(Policy):
                  blade_pad: float = 0.0, break_loops: bool = True,
                  edge_margin: float = 0.0, edge_pad: float = 0.0, max_group: int = 3,
                  fruitless: str | None = None, fruitless_after: int = 1,
-                 solid: bool = False, solid_margin: float = 0.005, solid_fill: bool = False,
+                 solid: bool = False, solid_margin: float = 0.005, solid_support: int = 1,
+                 solid_fill: bool = False,
                  pose_prior: bool = False, prior_depth: tuple[float, float] = (0.7, 1.3),
                  prior_floor: float = 0.1, stops: bool = False, learned_poses: bool = False,
                  weighted_risk: bool | None = None, pose_temper: float = 1.0,
@@ -361,6 +373,9 @@ class Reveal(Policy):
             raise ValueError(f"solid_margin must be >= 0, got {solid_margin}")
         self.solid = bool(solid)
         self.solid_margin = float(solid_margin)
+        if solid_support < 1:
+            raise ValueError(f"solid_support must be at least 1, got {solid_support}")
+        self.solid_support = int(solid_support)
         self.solid_fill = bool(solid_fill)
         self.pose_prior = bool(pose_prior)
         self.prior_depth = (float(prior_depth[0]), float(prior_depth[1]))
@@ -615,7 +630,8 @@ class Reveal(Policy):
         if self.solid:  # no target where a seen body stands
             which = np.flatnonzero(keep)
             bad = inside_seen(table.poses, which, obs.target_size,
-                              floor_points(body_views(obs)), self.solid_margin)
+                              floor_points(body_views(obs), support=self.solid_support),
+                              self.solid_margin)
             if len(which) and not bad.all():
                 keep = keep.copy()
                 keep[which[bad]] = False
@@ -679,10 +695,18 @@ class Reveal(Policy):
             bg = background
             if bg is not None and self.memory_sweep:  # what the push runs into goes along
                 bg = np.where(in_boxes(obs, bg, swept_boxes(a, by_label)), np.nan, bg)
+            col = None
             if self.solid_fill:  # the columns of the bodies it leaves, where it vacates
-                col = self.columns(obs, by_label).fill({a.label, *a.group})
+                moved = (a.label, *a.group)
+                pixels = np.concatenate([by_label[m].pixels for m in moved if m in by_label])
+                col, owner = self.columns(obs, by_label).nearest(set(moved), pixels)
                 bg = col if bg is None else np.fmin(bg, col)
             pred = predict(obs, a, by_label[a.label], background=bg)
+            if col is not None:  # a vacated pixel that shows a column shows its body
+                shows = (pred.segmentation == 0) & (owner > 0) & (pred.depth == col)
+                if shows.any():
+                    pred = replace(pred, segmentation=np.where(shows, owner,
+                                                               pred.segmentation))
         return pred
 
     def columns(self, obs: Observation, by_label: dict[int, BodyView]) -> Columns:

@@ -27,15 +27,30 @@ from .actions import BodyView
 CELL = 0.002
 
 
-def floor_points(views: list[BodyView], cell: float = CELL) -> np.ndarray:
-    """``(n, 2)`` distinct floor projections of the bodies' seen points, snapped to ``cell``."""
+def floor_points(views: list[BodyView], cell: float = CELL, support: int = 1) -> np.ndarray:
+    """``(n, 2)`` distinct floor projections of the bodies' seen points, snapped to ``cell``.
+
+    ``support``: a cell is kept only where at least that many of the nine cells around it
+    (itself included) hold a point, so that a lone point (a noisy reading at an edge) is not
+    taken for a body; 1 keeps every cell.
+    """
+    if support < 1:
+        raise ValueError(f"support must be at least 1, got {support}")
     if not views:
         return np.zeros((0, 2))
     xy = np.concatenate([v.points[:, :2] for v in views])
     xy = xy[np.isfinite(xy).all(axis=1)]
     if not len(xy):
         return np.zeros((0, 2))
-    return np.unique(np.round(xy / cell).astype(np.int64), axis=0).astype(np.float64) * cell
+    cells = np.unique(np.round(xy / cell).astype(np.int64), axis=0)
+    if support > 1:
+        lo = cells.min(axis=0) - 1
+        idx = cells - lo
+        grid = np.zeros(tuple(idx.max(axis=0) + 2), np.int32)
+        grid[idx[:, 0], idx[:, 1]] = 1
+        near = sum(np.roll(np.roll(grid, dx, 0), dy, 1) for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+        cells = cells[near[idx[:, 0], idx[:, 1]] >= support]
+    return cells.astype(np.float64) * cell
 
 
 @nb.njit(cache=True)
@@ -169,9 +184,26 @@ class Columns:
         d[~inner] = np.inf
         self._depth = d
 
-    def fill(self, moved: tuple[int, ...] | set[int]) -> np.ndarray:
-        """``(h, w)`` nearest column depth of the seen bodies not in ``moved`` (inf: none)."""
+    def fill(self, moved: tuple[int, ...] | set[int],
+             pixels: np.ndarray | None = None) -> np.ndarray:
+        """``(h, w)`` nearest column depth of the seen bodies not in ``moved`` (inf: none), at
+        the flat ``pixels`` only when they are given (inf elsewhere)."""
+        return self.nearest(moved, pixels)[0]
+
+    def nearest(self, moved: tuple[int, ...] | set[int], pixels: np.ndarray | None = None,
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`fill`, and the label of the body whose column it is (0: none)."""
+        depth = np.full(self._shape, np.inf, np.float32)
+        owner = np.zeros(self._shape, np.int32)
         keep = [k for k, lab in enumerate(self.labels) if lab not in moved]
         if not keep:
-            return np.full(self._shape, np.inf, np.float32)
-        return self._depth[keep].min(axis=0)
+            return depth, owner
+        flat = self._depth.reshape(len(self.labels), -1)
+        pix = np.arange(flat.shape[1]) if pixels is None else np.asarray(pixels, np.int64)
+        d = flat[np.ix_(keep, pix)]
+        k = d.argmin(axis=0)
+        best = d[k, np.arange(len(pix))]
+        labels = np.asarray([self.labels[i] for i in keep], np.int32)[k]
+        depth.ravel()[pix] = best
+        owner.ravel()[pix] = np.where(np.isfinite(best), labels, 0)
+        return depth, owner
