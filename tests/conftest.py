@@ -39,3 +39,21 @@ def prism(i: int, pts: list[tuple[float, float]], h: float = 0.12) -> Body:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
+
+
+def assert_decides_alike(make, seed: int, occluders: int = 6) -> None:
+    """A policy from ``make()`` decides the same twice on one frame, and searches a generated
+    scene the same twice (from the observation alone: ``without_truth``)."""
+    from laxray import generate_scene, render
+    from laxray.perception.belief import ExactPerception
+    from laxray.search import search
+
+    scene = generate_scene(occluders, seed)
+    obs = render(scene).without_truth()
+    perc = ExactPerception()
+    pol = make()
+    pol.reset(perc)
+    first = pol.decide(obs, perc.update(obs))
+    pol.reset(perc)
+    assert pol.decide(obs, perc.update(obs)) == first
+    assert search(scene, make()).actions == search(scene, make()).actions

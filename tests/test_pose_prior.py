@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import box, make_scene
+from conftest import assert_decides_alike, box, make_scene
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from laxray import generate_scene, render
-from laxray.perception.belief import ExactPerception
 from laxray.policy.actions import body_views
 from laxray.policy.pose_prior import footprint_points, pose_weights
 from laxray.policy.reveal import Reveal
@@ -83,16 +82,7 @@ def test_a_floor_of_one_is_the_uniform_belief():
 
 
 def test_reveal_with_the_prior_is_seeded_and_reads_only_the_observation():
-    scene = generate_scene(6, 813)
-    obs = render(scene).without_truth()
-    perc = ExactPerception()
-    pol = Reveal(pose_prior=True)
-    pol.reset(perc)
-    first = pol.decide(obs, perc.update(obs))
-    pol.reset(perc)
-    assert pol.decide(obs, perc.update(obs)) == first
-    assert search(scene, Reveal(pose_prior=True)).actions == \
-        search(scene, Reveal(pose_prior=True)).actions
+    assert_decides_alike(lambda: Reveal(pose_prior=True), 813)
 
 
 def test_imagined_targets_are_drawn_in_proportion_to_the_weights():

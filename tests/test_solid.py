@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import box, make_scene
+from conftest import assert_decides_alike, box, make_scene
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from laxray import generate_scene, render
+from laxray import render
 from laxray.bench.conditions import get_condition
-from laxray.perception.belief import ExactPerception
 from laxray.policy.actions import body_views
 from laxray.policy.reveal import Reveal
 from laxray.policy.solid import Columns, floor_points, inside_seen
-from laxray.search import search
 
 SIZE = (0.07, 0.07, 0.07)
 
@@ -77,16 +75,7 @@ def test_the_true_target_is_never_over_a_seen_body_point(seed, condition, count)
 
 
 def test_reveal_with_the_rule_is_seeded_and_reads_only_the_observation():
-    scene = generate_scene(6, 815)
-    obs = render(scene).without_truth()
-    perc = ExactPerception()
-    pol = Reveal(solid=True)
-    pol.reset(perc)
-    first = pol.decide(obs, perc.update(obs))
-    pol.reset(perc)
-    assert pol.decide(obs, perc.update(obs)) == first
-    assert search(scene, Reveal(solid=True)).actions == \
-        search(scene, Reveal(solid=True)).actions
+    assert_decides_alike(lambda: Reveal(solid=True), 815)
 
 
 def test_a_tall_body_seen_over_a_short_one_fills_what_the_short_one_vacates():

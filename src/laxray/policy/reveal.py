@@ -70,10 +70,10 @@ about a fifth of a push fewer in every condition, a few targets fewer off the pa
 (docs/posterior.md). So is what a seen point says about the floor below it
 (:mod:`laxray.policy.solid`): no pose over a point the camera sees on a body (``solid``; about
 half the poses a first view leaves open) and a push's vacated pixels predicted to show the
-columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.05 to 0.11 pushes fewer
-on the design and fresh scenes of ``paper`` and ``held-out-shapes`` and finds as many targets
-or a few more; it is not yet checked in the other conditions and MuJoCo (docs/endgame.md,
-"Tried on 2026-12-21").
+columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.05 to 0.18 pushes fewer
+on the design and fresh scenes of ``paper`` and ``held-out-shapes`` and the fresh ones of
+``aspect-4:1``, and finds about as many targets; it is not yet checked in the other
+conditions (docs/endgame.md, "Tried on 2026-12-21").
 """
 
 from __future__ import annotations
