@@ -72,8 +72,8 @@ about a fifth of a push fewer in every condition, a few targets fewer off the pa
 half the poses a first view leaves open) and a push's vacated pixels predicted to show the
 columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.05 to 0.18 pushes fewer
 on the design and fresh scenes of ``paper`` and ``held-out-shapes`` and the fresh ones of
-``aspect-4:1``, and finds about as many targets; it is not yet checked in the other
-conditions (docs/endgame.md, "Tried on 2026-12-21").
+``aspect-4:1``, and finds about as many targets (and 197 of 200 against 194 in MuJoCo); it
+is not yet checked in the other conditions (docs/endgame.md, "Tried on 2026-12-21").
 """
 
 from __future__ import annotations
