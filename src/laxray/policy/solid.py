@@ -21,6 +21,7 @@ import math
 import numba as nb
 import numpy as np
 
+from ..observation import Observation
 from .actions import BodyView
 
 #: Grid (metres) the seen points' floor projections are snapped to before they are tested.
@@ -56,11 +57,11 @@ def floor_points(views: list[BodyView], cell: float = CELL, support: int = 1) ->
 @nb.njit(cache=True)
 def _inside(poses, which, hx, hy, pts):
     out = np.zeros(which.shape[0], dtype=np.bool_)
+    r2 = hx * hx + hy * hy
     for k in range(which.shape[0]):
         i = which[k]
         x, y, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
         c, s = np.cos(yaw), np.sin(yaw)
-        r2 = hx * hx + hy * hy
         for j in range(pts.shape[0]):
             dx = pts[j, 0] - x
             dy = pts[j, 1] - y
@@ -145,14 +146,11 @@ class Columns:
         Metres between the heights each column is sampled at.
     """
 
-    def __init__(self, obs, views: list[BodyView], step: float = 0.002) -> None:
+    def __init__(self, obs: Observation, views: list[BodyView], step: float = 0.002) -> None:
         self.labels = [v.label for v in views]
         cam = obs.camera
         shape = (int(cam.height), int(cam.width))
-        if not views:
-            self._depth = np.zeros((0, *shape), np.float32)
-            self._shape = shape
-            return
+        self._shape = shape
         xyz, lab = [], []
         for k, v in enumerate(views):
             p = v.points[np.isfinite(v.points).all(axis=1)]
@@ -167,8 +165,7 @@ class Columns:
             xyz.append(p[first])
             lab.append(np.full(int(first.sum()), k, np.int64))
         w2c = np.ascontiguousarray(cam.world_to_camera, dtype=np.float64)
-        self._shape = shape
-        if not xyz:
+        if not xyz:  # no body, or none with a finite point
             self._depth = np.full((len(views), *shape), np.inf, np.float32)
             return
         d = _columns(np.concatenate(xyz), np.concatenate(lab), len(views), w2c,
