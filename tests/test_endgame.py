@@ -28,7 +28,7 @@ def test_registry_and_arguments():
 
 def test_without_an_endgame_it_is_reveal():
     scene = generate_scene(6, 5)
-    assert search(scene, Endgame(poses=0)).actions == search(scene, Reveal()).actions
+    assert search(scene, Endgame(poses=0)).actions == search(scene, Reveal(solid=True)).actions
 
 
 def test_with_stall_the_endgame_is_played_after_pushes_that_ruled_out_nothing():

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from laxray import render
 from laxray.bench.conditions import get_condition
 from laxray.policy.actions import body_views
+from laxray.policy.base import make_policy
 from laxray.policy.reveal import Reveal
 from laxray.policy.solid import Columns, floor_points, inside_seen
 
@@ -51,14 +52,16 @@ def test_the_top_of_a_seen_box_rules_out_the_poses_inside_it():
     pts = floor_points([v for v in body_views(obs) if v.label == 1])
     # its floor points reach its back
     assert pts[:, 1].max() > 0.22
-    plain, solid = Reveal(), Reveal(solid=True)
-    plain.reset(), solid.reset()
-    table, a = plain.surviving(obs)
-    _, b = solid.surviving(obs)
-    assert set(b) < set(a)
-    # a pose centred in the box is hidden from the camera, and ruled out only by the rule
-    i = int(np.argmin(np.hypot(table.poses[:, 0], table.poses[:, 1] - 0.2)))
-    assert i in set(a) and i not in set(b)
+    # REVEAL keeps them by default; the default endgame (and posterior's explicit opt-out)
+    for plain, solid in [(Reveal(), Reveal(solid=True)),
+                         (make_policy("posterior"), make_policy("endgame"))]:
+        plain.reset(), solid.reset()
+        table, a = plain.surviving(obs)
+        _, b = solid.surviving(obs)
+        assert set(b) < set(a)
+        # a pose centred in the box is hidden from the camera, and ruled out only by the rule
+        i = int(np.argmin(np.hypot(table.poses[:, 0], table.poses[:, 1] - 0.2)))
+        assert i in set(a) and i not in set(b)
 
 
 @settings(max_examples=30, deadline=None)

@@ -30,7 +30,8 @@ there, and this policy changes both, only while at most ``poses`` poses survive:
   The push of highest mean score is taken when it beats REVEAL's own choice by ``margin`` or
   more; otherwise REVEAL's choice stands.
 
-With more poses alive the choice is REVEAL's. The scenes are drawn from a generator seeded
+With more poses alive the choice is REVEAL's. Unlike REVEAL's default, no target pose is kept
+over a point the camera sees on a body (``solid``, :mod:`laxray.policy.solid`). The scenes are drawn from a generator seeded
 per decision (``seed`` and the step), so seeded decisions repeat exactly. The policy reads the
 observation only: FOSS serves as a model (``sim.physics``, ``sim.planner``), never as the
 world.
@@ -114,8 +115,13 @@ class Endgame(StepSeeded, Reveal):
         Seed of the scenes drawn (with the decision's step).
     blade : BladeSpec, optional
         The blade the pushes are simulated with.
+    solid : bool
+        No target pose over a point the camera sees on a body (REVEAL's ``solid``; on here by
+        default since 2026-12-21, off in :class:`~laxray.policy.reveal.Reveal`): 0.07 to 0.11
+        pushes fewer on the design scenes of nine conditions, with about as many found
+        (docs/endgame.md).
     **kwargs
-        :class:`~laxray.policy.reveal.Reveal`'s parameters.
+        :class:`~laxray.policy.reveal.Reveal`'s other parameters.
     """
 
     def __init__(self, poses: int = 64, samples: int = 16, top: int = 12, later: float = 0.5,
@@ -126,8 +132,8 @@ class Endgame(StepSeeded, Reveal):
                  early_retry: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
                  clearance: float | None = None, stall: int = 0, seed: int = 0,
-                 blade: BladeSpec | None = None, **kwargs) -> None:
-        super().__init__(**kwargs)
+                 blade: BladeSpec | None = None, solid: bool = True, **kwargs) -> None:
+        super().__init__(solid=solid, **kwargs)
         if poses < 0:
             raise ValueError(f"poses must be >= 0, got {poses}")
         if samples < 1 or top < 1:
@@ -294,7 +300,7 @@ class Endgame(StepSeeded, Reveal):
                views: list[BodyView]) -> Action | None:
         """REVEAL's choice; with at most ``poses`` poses alive, the push of the widened set
         that scores best on the imagined scenes when it beats REVEAL's by ``margin``."""
-        table, poses = self.surviving(obs)
+        table, poses = self.surviving(obs, views)
         made = self.made_here(obs)  # once: the loop rule, the retries and the widened set
         actions = self.unlooped(obs, actions, made)
         endgame = self._in_endgame(poses)  # after unlooped: the run of fruitless pushes
@@ -348,6 +354,7 @@ def _endgame(**kwargs) -> Policy:
 
 @register("posterior")
 def _posterior(**kwargs) -> Policy:
-    pol = Endgame(**{"learned_poses": True, **kwargs})
+    # measured (docs/posterior.md) as endgame was before its default took ``solid``
+    pol = Endgame(**{"learned_poses": True, "solid": False, **kwargs})
     pol.name = "posterior"
     return pol

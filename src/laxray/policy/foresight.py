@@ -142,7 +142,7 @@ class Foresight(StepSeeded, Reveal):
     def choose(self, obs: Observation, belief: Belief, actions: list[Action],
                views: list[BodyView]) -> Action | None:
         """REVEAL's best push among its ``top``, less the share of imagined scenes it loses."""
-        table, poses = self.surviving(obs)
+        table, poses = self.surviving(obs, views)
         ranked, order, value = self.risk_order(obs, table, poses, self.unlooped(obs, actions),
                                                views)
         self._step += 1

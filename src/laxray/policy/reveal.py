@@ -618,8 +618,13 @@ class Reveal(Policy):
             return self.perception.occupancy
         return ExactOccupancy()
 
-    def surviving(self, obs: Observation) -> tuple[PoseTable, np.ndarray]:
-        """The pose table and the indices of the poses consistent with every view so far."""
+    def surviving(self, obs: Observation, views: list[BodyView] | None = None,
+                  ) -> tuple[PoseTable, np.ndarray]:
+        """The pose table and the indices of the poses consistent with every view so far.
+
+        ``views``: ``body_views(obs)`` where the caller has them already (``solid`` reads
+        them; None: computed here).
+        """
         occ = self._occupancy()
         if self.turn_step:  # a non-square target enumerated at the square's rotation step
             table = pose_table(obs.camera, obs.shelf, obs.target_size,
@@ -630,7 +635,8 @@ class Reveal(Policy):
         if self.solid:  # no target where a seen body stands
             which = np.flatnonzero(keep)
             bad = inside_seen(table.poses, which, obs.target_size,
-                              floor_points(body_views(obs), support=self.solid_support),
+                              floor_points(body_views(obs) if views is None else views,
+                                           support=self.solid_support),
                               self.solid_margin)
             if len(which) and not bad.all():
                 keep = keep.copy()
@@ -863,7 +869,7 @@ class Reveal(Policy):
                views: list[BodyView]) -> Action | None:
         """The first push of the plan most likely to reveal the target, less the learned risk
         that it loses the search."""
-        table, poses = self.surviving(obs)
+        table, poses = self.surviving(obs, views)
         order = self.order(obs, table, poses, self.unlooped(obs, actions), views)
         return order[0] if order else None
 
