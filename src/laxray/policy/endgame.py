@@ -31,10 +31,10 @@ there, and this policy changes both, only while at most ``poses`` poses survive:
   more; otherwise REVEAL's choice stands.
 
 With more poses alive the choice is REVEAL's. Unlike REVEAL's default, no target pose is kept
-over a point the camera sees on a body (``solid``, :mod:`laxray.policy.solid`). The scenes are drawn from a generator seeded
-per decision (``seed`` and the step), so seeded decisions repeat exactly. The policy reads the
-observation only: FOSS serves as a model (``sim.physics``, ``sim.planner``), never as the
-world.
+over a point the camera sees on a body (``solid``, :mod:`laxray.policy.solid`). The scenes
+are drawn from a generator seeded per decision (``seed`` and the step), so seeded decisions
+repeat exactly. The policy reads the observation only: FOSS serves as a model
+(``sim.physics``, ``sim.planner``), never as the world.
 """
 
 from __future__ import annotations
@@ -117,9 +117,9 @@ class Endgame(StepSeeded, Reveal):
         The blade the pushes are simulated with.
     solid : bool
         No target pose over a point the camera sees on a body (REVEAL's ``solid``; on here by
-        default since 2026-12-21, off in :class:`~laxray.policy.reveal.Reveal`): 0.07 to 0.11
-        pushes fewer on the design scenes of nine conditions, with about as many found
-        (docs/endgame.md).
+        default since 2026-12-21, off in :class:`~laxray.policy.reveal.Reveal`): 0.03 to 0.16
+        pushes fewer on the design scenes of nine conditions, with as many found (3,414 of
+        3,600 against 3,416; docs/endgame.md).
     **kwargs
         :class:`~laxray.policy.reveal.Reveal`'s other parameters.
     """

@@ -70,10 +70,11 @@ about a fifth of a push fewer in every condition, a few targets fewer off the pa
 (docs/posterior.md). So is what a seen point says about the floor below it
 (:mod:`laxray.policy.solid`): no pose over a point the camera sees on a body (``solid``; about
 half the poses a first view leaves open) and a push's vacated pixels predicted to show the
-columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.05 to 0.18 pushes fewer
-on the design and fresh scenes of ``paper`` and ``held-out-shapes`` and the fresh ones of
-``aspect-4:1``, and finds about as many targets (and 197 of 200 against 194 in MuJoCo); it
-is not yet checked in the other conditions (docs/endgame.md, "Tried on 2026-12-21").
+columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.03 to 0.16 pushes fewer
+on the design scenes of all nine conditions and finds as many targets (and 197 of 200
+against 194 in MuJoCo), so :class:`~laxray.policy.endgame.Endgame`, the default policy, has
+it on; here it stays off, so that ``reveal`` is as measured (docs/endgame.md, "``solid`` on
+by default").
 """
 
 from __future__ import annotations
