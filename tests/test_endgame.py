@@ -133,6 +133,38 @@ def test_no_feasible_push_is_none_not_an_error():
     assert search(s, Endgame()).end == "no-action"
 
 
+def test_with_no_push_of_reveals_own_left_spare_offers_the_widened_ones():
+    # a box 0.54 m wide across the middle of the 0.6 m shelf, the target behind it: each side
+    # leaves 0.03 m, within REVEAL's wall margin, so REVEAL's own set is empty
+    s = make_scene([box(1, 0.0, 0.2, sx=0.54, sy=0.08),
+                    box(2, 0.0, 0.45, sx=0.07, sy=0.07, h=0.07)], target_id=2)
+    obs = render(s).without_truth()
+    off = Endgame(spare=False)
+    off.reset(ExactPerception())
+    assert off.feasible(obs)[1] == []
+    assert search(s, Endgame(spare=False)).end == "no-action"
+    pol = Endgame()
+    perc = ExactPerception()
+    pol.reset(perc)
+    views, actions = pol.feasible(obs)
+    assert actions
+    assert {a.direction for a in actions} == {"left", "right"}
+    assert actions == pol.end_options(obs, views, [])
+    assert pol.decide(obs, perc.update(obs)) in actions
+    assert search(s, Endgame()).steps > 0
+    assert not make_policy("posterior").spare  # measured without it
+
+
+@pytest.mark.parametrize("seed", [5, 21])
+def test_spare_changes_nothing_while_reveals_own_pushes_are_left(seed):
+    scene = generate_scene(6, seed)
+    on, off = search(scene, Endgame()), search(scene, Endgame(spare=False))
+    if off.end != "no-action":
+        assert on.actions == off.actions and on.end == off.end
+    else:
+        assert on.actions[: len(off.actions)] == off.actions
+
+
 def test_with_end_loops_no_widened_push_repeats_one_made_from_the_same_state():
     scene = generate_scene(8, 11, max_visible=0.6)
     obs = render(scene).without_truth()

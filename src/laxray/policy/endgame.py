@@ -115,6 +115,12 @@ class Endgame(StepSeeded, Reveal):
         Seed of the scenes drawn (with the decision's step).
     blade : BladeSpec, optional
         The blade the pushes are simulated with.
+    spare : bool
+        When no push of REVEAL's own set is left (every body within the wall margin, or its
+        pushes known to fail), offer the widened pushes of the endgame (every blade depth of
+        ``end_insertions``, up to the wall: :meth:`end_options`) instead of ending the search
+        (on by default since 2026-12-21 (3); a search that would have ended so is the only one
+        it changes: docs/endgame.md, "Spare pushes").
     solid : bool
         No target pose over a point the camera sees on a body (REVEAL's ``solid``; on here by
         default since 2026-12-21, off in :class:`~laxray.policy.reveal.Reveal`): 0.03 to 0.16
@@ -132,7 +138,8 @@ class Endgame(StepSeeded, Reveal):
                  early_retry: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
                  clearance: float | None = None, stall: int = 0, seed: int = 0,
-                 blade: BladeSpec | None = None, solid: bool = True, **kwargs) -> None:
+                 blade: BladeSpec | None = None, solid: bool = True, spare: bool = True,
+                 **kwargs) -> None:
         super().__init__(solid=solid, **kwargs)
         if poses < 0:
             raise ValueError(f"poses must be >= 0, got {poses}")
@@ -174,6 +181,7 @@ class Endgame(StepSeeded, Reveal):
             raise ValueError(f"stall must be >= 0, got {stall}")
         self.stall = int(stall)
         self.seed = int(seed)
+        self.spare = bool(spare)
         self._blade = model_blade(blade)
         self.name = "endgame"
 
@@ -193,6 +201,14 @@ class Endgame(StepSeeded, Reveal):
         super().reset(perception)
         self._step = 0
         self.last_scores: list[float] = []
+
+    def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
+        """REVEAL's feasible pushes; with ``spare``, when none is left, the widened ones
+        (:meth:`end_options`) in their place, whatever the number of poses alive."""
+        views, actions = super().feasible(obs)
+        if not actions and self.spare:
+            actions = self.end_options(obs, views, [])
+        return views, actions
 
     def end_options(self, obs: Observation, views: list[BodyView],
                     actions: list[Action]) -> list[Action]:
@@ -354,7 +370,8 @@ def _endgame(**kwargs) -> Policy:
 
 @register("posterior")
 def _posterior(**kwargs) -> Policy:
-    # measured (docs/posterior.md) as endgame was before its default took ``solid``
-    pol = Endgame(**{"learned_poses": True, "solid": False, **kwargs})
+    # measured (docs/posterior.md) as endgame was before its default took ``solid`` and
+    # ``spare``
+    pol = Endgame(**{"learned_poses": True, "solid": False, "spare": False, **kwargs})
     pol.name = "posterior"
     return pol
