@@ -20,8 +20,10 @@ and a ``"sensor"`` key changes fields of the condition's sensor model
 policy's failures come from (e.g. ``{"sensor": {"edge_dropout": 0}}``; only with a condition
 that has one, ``primesense`` or ``hard``). ``--workers N`` searches the scenes in N processes:
 the same episodes and figures, in about 1/N of the time. ``--episodes FILE`` appends every
-search (variant, root seed, occluders, scene, found, pushes) to a JSON-lines file, to see which
-scenes two variants differ on.
+search (variant, root seed, occluders, scene, found, pushes, how it ended) to a JSON-lines file,
+to see which scenes two variants differ on. ``--only SEED:COUNT:SCENE ...`` searches those
+scenes alone (e.g. the failures of another run's episodes file), in place of every scene of
+``--seeds``, ``--counts`` and ``--scenes``.
 """
 
 from __future__ import annotations
@@ -45,9 +47,9 @@ from laxray.search import search
 from laxray.sim.world import make_world
 
 
-def _episode(job: tuple) -> tuple[bool, int, float, int, int]:
+def _episode(job: tuple) -> tuple[bool, int, float, int, int, str]:
     """One design search: (found, pushes, largest target shift, pushes that moved nothing,
-    those of them that repeat the push before, which moved nothing either)."""
+    those of them that repeat the push before, which moved nothing either, how it ended)."""
     kwargs, name, world, friction, condition, noise, seed, n, i = job
     cond = get_condition(condition)
     s = scene_seed(seed, n, i)
@@ -61,16 +63,19 @@ def _episode(job: tuple) -> tuple[bool, int, float, int, int]:
     null = [not r.moved for r in ep.records]
     same = [(a["label"], a["direction"]) for a in ep.actions]
     repeats = sum(null[k] and null[k - 1] and same[k] == same[k - 1] for k in range(1, len(null)))
-    return bool(ep.success), int(ep.steps), float(shift), sum(null), int(repeats)
+    return bool(ep.success), int(ep.steps), float(shift), sum(null), int(repeats), ep.end
 
 
 def run(variant: dict, world: str, friction: float, seeds: list[int], counts: list[int],
         scenes: int, condition: str = "paper", workers: int = 1,
-        episodes: str | None = None) -> dict:
+        episodes: str | None = None,
+        only: list[tuple[int, int, int]] | None = None) -> dict:
     """Search every design scene with ``Reveal(**variant)`` (or the policy the variant names);
     the figures of one row. ``workers`` > 1 searches the scenes in that many processes (the
     same episodes). ``episodes``: a JSON-lines file each search is appended to (the variant,
-    root seed, occluders, scene index, found, pushes), to compare variants scene by scene."""
+    root seed, occluders, scene index, found, pushes, end), to compare variants scene by
+    scene. ``only``: ``(root seed, occluders, scene index)`` of the scenes to search, in place
+    of every one of ``seeds``, ``counts`` and ``scenes``."""
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in variant.items()}
     name = kwargs.pop("policy", "reveal")
     cond = get_condition(condition)
@@ -81,8 +86,10 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
             raise SystemExit(f"reveal_variants: condition {condition} has no sensor model to "
                              "change ('sensor' needs primesense or hard)")
         noise = replace(noise, **sensor)
+    picked = only if only is not None else [(seed, n, i) for seed in seeds for n in counts
+                                            for i in range(scenes)]
     jobs = [(kwargs, name, world, friction, condition, noise, seed, n, i)
-            for seed in seeds for n in counts for i in range(scenes)]
+            for seed, n, i in picked]
     t0 = time.perf_counter()
     if workers > 1:
         with multiprocessing.get_context("spawn").Pool(workers) as pool:
@@ -95,14 +102,26 @@ def run(variant: dict, world: str, friction: float, seeds: list[int], counts: li
             for o, job in zip(out, jobs, strict=True):
                 f.write(json.dumps({"variant": variant, "condition": condition, "world": world,
                                     "seed": job[6], "occluders": job[7], "scene": job[8],
-                                    "found": o[0], "pushes": o[1]}) + "\n")
-    big = [o[0] for o, job in zip(out, jobs, strict=True) if job[7] == max(counts)]
+                                    "found": o[0], "pushes": o[1], "end": o[5]}) + "\n")
+    top = max(job[7] for job in jobs) if jobs else 0
+    big = [o[0] for o, job in zip(out, jobs, strict=True) if job[7] == top]
     pushes = [o[1] for o in out if o[0]]
     moved = [o[2] >= 0.01 for o in out]
-    return {"found": int(np.sum(found)), "of": len(found), "largest": float(np.mean(big)),
+    return {"found": int(np.sum(found)), "of": len(found),
+            "largest": float(np.mean(big)) if big else float("nan"),
             "pushes": float(np.mean(pushes)) if pushes else float("nan"),
             "target_moved": float(np.mean(moved)), "null": int(sum(o[3] for o in out)),
             "repeats": int(sum(o[4] for o in out)), "seconds": time.perf_counter() - t0}
+
+
+def _scene_arg(text: str) -> tuple[int, int, int]:
+    """``SEED:COUNT:SCENE`` as three ints (argparse type)."""
+    try:
+        seed, count, index = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected SEED:COUNT:SCENE (three integers), got {text!r}") from None
+    return seed, count, index
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,23 +140,31 @@ def main(argv: list[str] | None = None) -> int:
                    help="processes searching the scenes (default 1; the same episodes)")
     p.add_argument("--episodes", metavar="FILE",
                    help="append every search to this JSON-lines file (scene by scene)")
+    p.add_argument("--only", nargs="+", metavar="SEED:COUNT:SCENE", type=_scene_arg,
+                   help="search these scenes alone (root seed, occluders, scene index)")
     args = p.parse_args(argv)
     variants = [json.loads(v) for v in (args.variant or ["{}"])]
     print(f"machine: {machine()}")
     print("command: python benchmarks/reveal_variants.py "
           + shlex.join(sys.argv[1:] if argv is None else argv))
     world = args.world + (f" (friction {args.friction:g})" if args.world == "mujoco" else "")
-    if 0 in args.seeds:
+    if 0 in args.seeds or any(seed == 0 for seed, _, _ in args.only or []):
         p.error("root seed 0 is the reported one: choose parameters on other seeds")
-    print(f"world: {world}; condition {args.condition}; root seeds {args.seeds}; "
-          f"counts {args.counts}; "
-          f"{args.scenes} scenes each\n")
-    print(f"| variant | found | found at {max(args.counts)} occ. | pushes | target moved "
+    if args.only:
+        print(f"world: {world}; condition {args.condition}; {len(args.only)} scenes: "
+              + " ".join(f"{a}:{b}:{c}" for a, b, c in args.only) + "\n")
+    else:
+        print(f"world: {world}; condition {args.condition}; root seeds {args.seeds}; "
+              f"counts {args.counts}; "
+              f"{args.scenes} scenes each\n")
+    most = max(n for _, n, _ in args.only) if args.only else max(args.counts)
+    print(f"| variant | found | found at {most} occ. | pushes | target moved "
           ">= 1 cm | moved nothing (repeats) | s |")
     print("|---|---|---|---|---|---|---|")
     for v in variants:
         r = run(v, args.world, args.friction, args.seeds, args.counts, args.scenes,
-                args.condition, workers=max(1, args.workers), episodes=args.episodes)
+                args.condition, workers=max(1, args.workers), episodes=args.episodes,
+                only=args.only)
         print(f"| `{json.dumps(v)}` | {r['found']} of {r['of']} | {r['largest']:.1%} | "
               f"{r['pushes']:.2f} | {r['target_moved']:.1%} | {r['null']} ({r['repeats']}) | "
               f"{r['seconds']:.0f} |", flush=True)
