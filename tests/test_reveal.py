@@ -149,6 +149,26 @@ def test_collision_test_against_a_brute_force_sampling():
         assert got[k] == hit
 
 
+def test_a_solid_sweep_keeps_the_points_above_the_target():
+    from laxray.policy.sweeps import push_sweep
+
+    # a tall box (0.2 m high, 0.1 m to 0.3 m deep) in front of a low target (0.07 m): most
+    # of its seen points, its top's among them, stand above the target's height
+    s = make_scene([box(1, 0.0, 0.2, sx=0.1, sy=0.2, h=0.2),
+                    box(2, 0.15, 0.45, sx=0.07, sy=0.07, h=0.07)], target_id=2)
+    obs = render(s).without_truth()
+    views = {v.label: v for v in body_views(obs)}
+    a = next(a for a in push_options(obs) if a.label == 1 and a.direction == "right")
+    low, full = push_sweep(obs, a, views), push_sweep(obs, a, views, floor=True)
+    assert len(full) > len(low)
+    # the top's points reach back towards the box's far side: only the floor sweep has them
+    assert full[:, 0].max() > 0.25 > low[:, 0].max()
+    # and they sweep the way of the push, past the box's seen x range
+    body = full[full[:, 0] > 0.25]
+    assert (body[:, 2] >= views[1].x_max + 0.01).all()
+    assert Reveal(collisions=True, solid_sweep=True).solid_sweep
+
+
 def test_the_sweep_option_packs_the_row_short_of_the_wall():
     obs = render(touching_pair()).without_truth()
     sweeps = [a for a in push_options(obs, sweep=True) if a.shifts]

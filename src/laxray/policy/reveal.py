@@ -166,6 +166,10 @@ class Reveal(Policy):
         Count a pose as not revealed by a push that would run into it (the blade or a pushed
         body sweeping through the pose's footprint): the prediction's "nothing behind" is wrong
         exactly there.
+    solid_sweep : bool
+        With ``collisions``: a pushed body sweeps the columns below all its seen points (the
+        bodies are upright extrusions on the floor), not only the points below the target's
+        height.
     last_resort : bool
         When every push would cover more of the visible target, take the best of them instead
         of ending the search.
@@ -299,7 +303,8 @@ class Reveal(Policy):
                  depth_tol: float = 0.005, discount: float = 0.8, chains: bool = True,
                  fractions: tuple[float, ...] = (1.0,),
                  insertions: tuple[float, ...] = (0.75, 0.5, 0.2), memory: bool = True,
-                 collisions: bool = False, sweep: bool = False, wall_margin: float = 0.02,
+                 collisions: bool = False, solid_sweep: bool = False,
+                 sweep: bool = False, wall_margin: float = 0.02,
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
                  chain_apart: str = "drop", turn_step: bool = True,
@@ -392,6 +397,7 @@ class Reveal(Policy):
         self._weights: np.ndarray | None = None
         self._experience = Experience()
         self.collisions = collisions
+        self.solid_sweep = bool(solid_sweep)
         self.sweep = sweep
         self.wall_margin = float(wall_margin)
         self.last_resort = last_resort
@@ -739,7 +745,8 @@ class Reveal(Policy):
         if self.collisions and len(poses):
             # a target standing in the push's way would stop it: not revealed so
             hit = _collisions(table.poses, poses, obs.target_size[0] / 2,
-                              obs.target_size[1] / 2, push_sweep(obs, a, by_label))
+                              obs.target_size[1] / 2,
+                              push_sweep(obs, a, by_label, floor=self.solid_sweep))
             revealed &= ~hit
         if not len(poses):
             return 0.0, 0.0, a, pred, revealed

@@ -73,10 +73,16 @@ def swept_segments(points: np.ndarray, shift: float, max_z: float,
 
 
 def push_sweep(obs: Observation, action: Action, views: dict[int, BodyView],
-               blade_thickness: float = 0.01) -> np.ndarray:
+               blade_thickness: float = 0.01, floor: bool = False) -> np.ndarray:
     """What a planned push sweeps through: the blade plate from the open front to its tip,
-    and the seen points of every body it moves, as segments ``(y, x0, x1)``."""
-    segs = [swept_segments(views[m].points, d, obs.target_size[2])
+    and the seen points of every body it moves, as segments ``(y, x0, x1)``.
+
+    ``floor``: every seen point stands for the column below it (the bodies are upright
+    extrusions on the floor), so none is left out as passing over the target; else the
+    points above the target's height are.
+    """
+    top = np.inf if floor else obs.target_size[2]
+    segs = [swept_segments(views[m].points, d, top)
             for m, d in action.planned_moves if m in views]
     t2 = blade_thickness / 2
     x, travel = action.start[0], action.sign * action.distance
