@@ -38,23 +38,24 @@ probability that the target will be at least ``success`` visible.
   is not made again while another is left (``break_loops``): it ruled out nothing, and the
   search would go round the same loop until its budget is spent (docs/robustness.md, "Loops").
 
-Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share
-of the surviving poses, then to the longer push. Three further ideas are options, off by
-default because they did no better on the benchmark (docs/results.md): shorter pushes
-(``fractions``), pushes all the way to the wall (``sweep``), counting poses a push would
-run into as not revealed (``collisions``), pushes shortened where the blade's plate would
-sweep a seen body along (``plate``) and a memory that lets the target have moved a grid step
-(``memory_slack``). A background memory (``background_memory``:
-:class:`~laxray.policy.memory.BackgroundMemory`, the depth earlier frames saw behind what stands
-at a pixel now, used for the pixels a predicted push vacates instead of the empty shelf) is
-also off: it makes the predictions right where a surface was seen, but on design seeds (7 and
-13, 6 and 8 occluders, 200 episodes) ``held-out-shapes`` went from 186 to 184 found and
+Ties (pushes that reveal no pose within the horizon) go to the larger expected visible share of
+the surviving poses, then to the longer push. Three further ideas are options, off by default
+because they did no better on the benchmark (docs/results.md): shorter pushes (``fractions``),
+pushes all the way to the wall (``sweep``), counting poses a push would run into as not
+revealed (``collisions``; with ``solid_sweep`` each pushed body sweeping the columns below all
+its seen points, also flat with ``solid``: docs/endgame.md), pushes shortened where the blade's
+plate would sweep a seen body along (``plate``) and a memory that lets the target have moved a
+grid step (``memory_slack``). A background memory (``background_memory``:
+:class:`~laxray.policy.memory.BackgroundMemory`, the depth earlier frames saw behind what
+stands at a pixel now, used for the pixels a predicted push vacates instead of the empty shelf)
+is also off: it makes the predictions right where a surface was seen, but on design seeds (7
+and 13, 6 and 8 occluders, 200 episodes) ``held-out-shapes`` went from 186 to 184 found and
 ``paper`` from 196 to 194 (``python benchmarks/condition_failures.py --conditions
 held-out-shapes --set background_memory=true``; ``python benchmarks/reveal_variants.py --world
 foss --seeds 7 13 --counts 6 8 --scenes 50 --variant '{}' --variant '{"background_memory":
-true}'``; docs/robustness.md, held-out paragraph). So are two answers to the search shuttling
-a body back and forth: predicting a push already made from the same layout by the frame it
-gave (``experience``) and valuing the lookahead's last level less the learned risk
+true}'``; docs/robustness.md, held-out paragraph). So are two answers to the search shuttling a
+body back and forth: predicting a push already made from the same layout by the frame it gave
+(``experience``) and valuing the lookahead's last level less the learned risk
 (``lookahead_risk``): on the design seeds of ``aspect-3:1``, ``aspect-4:1`` and
 ``held-out-shapes`` they find within three scenes of the default (docs/robustness.md, "Tried on
 the wide targets"). So is a prior over the target's poses (``pose_prior``:
@@ -70,12 +71,10 @@ about a fifth of a push fewer in every condition, a few targets fewer off the pa
 (docs/posterior.md). So is what a seen point says about the floor below it
 (:mod:`laxray.policy.solid`): no pose over a point the camera sees on a body (``solid``; about
 half the poses a first view leaves open) and a push's vacated pixels predicted to show the
-columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.03 to 0.16 pushes fewer
-on the design scenes of all nine conditions and finds as many targets (and 197 of 200
-against 194 in MuJoCo), so :class:`~laxray.policy.endgame.Endgame`, the default policy, has
-it on; here it stays off, so that ``reveal`` is as measured (docs/endgame.md, "``solid`` on
-by default").
-"""
+columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.03 to 0.16 pushes fewer on
+the design scenes of all nine conditions and finds as many targets (and 197 of 200 against 194
+in MuJoCo), so :class:`~laxray.policy.endgame.Endgame`, the default policy, has it on; here it
+stays off, so that ``reveal`` is as measured (docs/endgame.md, "``solid`` on by default"). """
 
 from __future__ import annotations
 
