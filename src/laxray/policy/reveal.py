@@ -74,7 +74,8 @@ half the poses a first view leaves open) and a push's vacated pixels predicted t
 columns of the bodies it leaves (``solid_fill``). ``solid`` takes 0.03 to 0.16 pushes fewer on
 the design scenes of all nine conditions and finds as many targets (and 197 of 200 against 194
 in MuJoCo), so :class:`~laxray.policy.endgame.Endgame`, the default policy, has it on; here it
-stays off, so that ``reveal`` is as measured (docs/endgame.md, "``solid`` on by default"). """
+stays off, so that ``reveal`` is as measured (docs/endgame.md, "``solid`` on by default").
+"""
 
 from __future__ import annotations
 
