@@ -21,11 +21,13 @@ from laxray.policy.reveal import Reveal
 from laxray.policy.risk import (
     FEATURES,
     SHIPPED_RISK,
+    SHIPPED_SHOWN,
     RiskModel,
     auc,
     fit_risk,
     push_features,
     shipped_risk_model,
+    shipped_shown_model,
 )
 from laxray.policy.sweeps import guessed_sweep
 
@@ -284,3 +286,66 @@ def test_train_risk_command_says_when_no_push_was_lost(tmp_path: Path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "use more scenes" in err
     assert not (tmp_path / "r.json").exists()
+
+
+def test_the_shipped_shown_model_says_how_it_was_made():
+    m = shipped_shown_model()
+    assert m.features == FEATURES and RiskModel.load(SHIPPED_SHOWN).meta == m.meta
+    assert m.meta["command"].startswith("laxray train-risk")
+    assert "--label shown" in m.meta["command"]
+    assert m.meta["spec"]["label"] == "shown"
+    assert 0 < m.meta["shown"] < m.meta["rows"]
+    assert 0.5 < m.meta["held_out_auc"] <= 1.0
+
+
+def test_shown_mixes_a_learned_reveal_into_the_ranking():
+    pol, obs, views, actions, table, poses, ranked = state()
+    plain = Reveal(risk=0.0)
+    plain.reset(ExactPerception())
+    assert plain.choose(obs, None, actions, views) == ranked[0][3]
+    # a shown model that calls the most valuable push the least likely to show the target
+    i = FEATURES.index("value")
+    coef = np.zeros(N)
+    coef[i] = -50.0
+    m = RiskModel(np.zeros(N), np.ones(N), coef, 25.0)
+    taken = []
+    for shown in (0.0, 1.0):
+        pol = Reveal(risk=0.0, shown=shown, shown_model=m)
+        pol.reset(ExactPerception())
+        taken.append(pol.choose(obs, None, actions, views))
+    assert taken[0] == ranked[0][3]
+    assert taken[1] in [r[3] for r in ranked[:6]] and taken[1] != ranked[0][3]
+
+
+def test_reveal_checks_its_shown_arguments(tmp_path: Path):
+    for bad in (-0.1, 1.5):
+        with pytest.raises(ValueError, match=r"shown must be in \[0, 1\]"):
+            Reveal(shown=bad)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        Reveal(shown_model=tmp_path / "missing.json")
+    assert Reveal().shown_model is shipped_shown_model()
+
+
+def test_label_scene_labels_what_each_push_shows():
+    spec = RiskSpec(seeds=(100,), counts=(6,), scenes=1, top=3, label="shown")
+    x, shown = label_scene(("paper", 100, 6, 0), spec)
+    assert x.shape[1] == N and len(x) == len(shown) > 0 and shown.dtype == bool
+    # the search ends at the first push that shows the target, which is the best-valued one
+    assert shown.any()
+    with pytest.raises(ValueError, match="unknown label 'found'.*lost, shown"):
+        RiskSpec(label="found")
+
+
+def test_train_risk_command_fits_a_shown_model(tmp_path: Path, capsys):
+    out = tmp_path / "shown.json"
+    code = main(["train-risk", "--label", "shown", "--seeds", "100", "--counts", "6",
+                 "--scenes", "4", "--out", str(out), "--workers", "1", "--no-progress"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert f"wrote {out}" in text and " shown)" in text and "shown_model=" in text
+    m = RiskModel.load(out)
+    assert m.meta["spec"]["label"] == "shown" and "lost" not in m.meta
+    assert m.meta["by_condition"] == {"paper": {"rows": m.meta["rows"],
+                                                "shown": m.meta["shown"]}}
+    code = main(["train-risk", "--label", "found", "--out", str(out), "--no-progress"])
+    assert code == 2 and "invalid choice" in capsys.readouterr().err

@@ -19,7 +19,7 @@ DEFAULT_OUT = "risk.json"
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``train-risk`` to the ``laxray`` subcommands."""
-    from ..learn.risk import DEFAULT_COUNTS, DEFAULT_SEEDS, RiskSpec
+    from ..learn.risk import DEFAULT_COUNTS, DEFAULT_SEEDS, LABELS, RiskSpec
 
     d = RiskSpec()
     p = sub.add_parser(
@@ -51,6 +51,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--solid", action="store_true",
                    help="search with the poses over seen body points ruled out: a model for "
                         "Reveal(solid=True)")
+    p.add_argument("--label", choices=LABELS, default=d.label,
+                   help="what a tried push is labelled: lost (the risk model, as shipped in "
+                        "risk.json) or shown (the push reveals the target: a model for "
+                        "reveal's shown_model, as shipped in shown.json; needs no oracle)")
     add_training_run_options(p)
     p.set_defaults(func=cmd_train_risk)
     return p
@@ -69,7 +73,7 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     try:
         spec = RiskSpec(tuple(args.seeds), tuple(args.counts), args.scenes, args.top,
                         args.depth, conditions=tuple(args.conditions),
-                        learned_poses=args.learned_poses, solid=args.solid)
+                        learned_poses=args.learned_poses, solid=args.solid, label=args.label)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     model = run_training(
@@ -80,10 +84,11 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     model.save(out)
     m = model.meta
     held = m["held_out_auc"]
-    print(f"wrote {out}: {m['rows']} pushes labelled ({m['lost']} lost) from "
+    print(f"wrote {out}: {m['rows']} pushes labelled ({m[args.label]} {args.label}) from "
           f"{len(spec.jobs())} scenes; held-out AUC "
           f"{'n/a (one seed)' if held is None else f'{held:.3f}'}")
     poses = ("learned_poses=True, " if args.learned_poses else "") + \
         ("solid=True, " if args.solid else "")
-    print(f"use it: Reveal({poses}risk_model={str(out)!r}) (laxray.policy.reveal)")
+    arg = "shown_model" if args.label == "shown" else "risk_model"
+    print(f"use it: Reveal({poses}{arg}={str(out)!r}) (laxray.policy.reveal)")
     return 0

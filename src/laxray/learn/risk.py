@@ -38,6 +38,8 @@ from .scenes import (
 #: The default training scenes' root seeds (:data:`laxray.learn.scenes.TRAINING_SEEDS`).
 DEFAULT_SEEDS = TRAINING_SEEDS
 DEFAULT_COUNTS = (4, 6, 8)
+#: What :class:`RiskSpec` can label a tried push with.
+LABELS = ("lost", "shown")
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,11 @@ class RiskSpec:
     solid : bool
         Search with the poses over seen body points ruled out (``Reveal(solid=True)``), so
         that the risk features' pose shares are those such a policy computes.
+    label : str
+        What a tried push is labelled: ``"lost"`` (the oracle then finds no way: the risk
+        model) or ``"shown"`` (the push itself leaves the target at least ``success``
+        visible: a model of the chance a push reveals the target, for ``Reveal``'s
+        ``shown_model``). ``"shown"`` needs no oracle, and labels every step's pushes.
     """
 
     seeds: tuple[int, ...] = DEFAULT_SEEDS
@@ -83,9 +90,12 @@ class RiskSpec:
     conditions: tuple[str, ...] = (PAPER,)
     learned_poses: bool = False
     solid: bool = False
+    label: str = "lost"
 
     def __post_init__(self) -> None:
         check_scenes(self.seeds, self.counts, self.conditions, noise=False)
+        if self.label not in LABELS:
+            raise ValueError(f"unknown label {self.label!r}: known are {', '.join(LABELS)}")
         check_search_fields(self, ("scenes", "top", "depth", "budget", "max_steps"))
 
     def jobs(self) -> list[tuple[str, int, int, int]]:
@@ -100,7 +110,8 @@ def _alive(scene, spec: RiskSpec) -> bool:
 
 def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Feature rows and lost labels of one scene's search (see the module's docstring).
+    """Feature rows and labels (lost, or with ``spec.label == "shown"`` revealed by the push)
+    of one scene's search (see the module's docstring).
 
     ``job`` is ``(condition, root seed, occluders, index)``, as :meth:`RiskSpec.jobs` lists.
     """
@@ -119,12 +130,14 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
         ranked = policy.ranked(obs, table, poses, actions, views)
         if not ranked:
             break
-        if _alive(scene, spec):
+        shown = spec.label == "shown"
+        if shown or _alive(scene, spec):
             x = policy.risk_features(obs, table, poses, views, ranked, top=spec.top)
             for row, (_, _, _, a) in zip(x, ranked, strict=False):
                 after, _ = push(scene, None, a.direction, a.distance, start=a.start)
                 rows.append(row)
-                lost.append(not _alive(after, spec))
+                lost.append(visible_fraction(after) >= spec.success if shown
+                            else not _alive(after, spec))
         choice = ranked[0][3]
         policy.remember(choice, views)
         scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
@@ -182,16 +195,17 @@ def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
     x, lost, seeds, conds = risk_data(spec, workers, progress)
     if len(lost) == 0 or lost.min() == lost.max():
         raise ValueError(f"the {len(lost)} pushes labelled are all "
-                         f"{'lost' if lost.all() else 'not lost'}: use more scenes")
+                         f"{'' if lost.all() else 'not '}{spec.label}: use more scenes")
     held = (held_out_auc(x, lost, seeds, l2, hidden) if len(np.unique(seeds)) > 1
             else float("nan"))
     meta = {"spec": {k: (list(v) if isinstance(v, tuple) else v)
                      for k, v in spec.__dict__.items()},
-            "rows": int(len(lost)), "lost": int(lost.sum()), "l2": l2,
+            "rows": int(len(lost)), spec.label: int(lost.sum()), "l2": l2,
             **({"hidden": hidden} if hidden else {}),
             "held_out_auc": None if np.isnan(held) else round(held, 4),
             "by_condition": {k: {"rows": int((conds == k).sum()),
-                                 "lost": int(lost[conds == k].sum())} for k in spec.conditions}}
+                                 spec.label: int(lost[conds == k].sum())}
+                             for k in spec.conditions}}
     if command is not None:
         meta["command"] = command
     return fit_risk(x, lost, l2, meta=meta, hidden=hidden)

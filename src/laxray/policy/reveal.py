@@ -97,7 +97,7 @@ from .memory import BackgroundMemory, advance, in_boxes, swept_boxes
 from .options import push_options
 from .pose_model import PoseModel, shipped_pose_model
 from .pose_prior import pose_weights
-from .risk import RiskModel, push_features, shipped_risk_model
+from .risk import RiskModel, push_features, shipped_risk_model, shipped_shown_model
 from .solid import Columns, floor_points, inside_seen
 from .sweeps import _collisions, push_sweep
 
@@ -292,6 +292,13 @@ class Reveal(Policy):
         Pushes re-ranked by risk.
     risk_model : RiskModel or path, optional
         The model (default: the shipped one, loaded when first needed).
+    shown : float
+        Re-rank the ``risk_top`` pushes by ``(1 - shown) * value + shown * P(shown) - risk *
+        P(lost)``, where ``P(shown)`` is a learned chance that the push itself reveals the
+        target (``shown_model``, fitted by ``laxray train-risk --label shown`` on the same
+        features). 0 (the default): the value alone; 1: ``P(shown)`` in its place.
+    shown_model : RiskModel or path, optional
+        That model (default: the shipped ``weights/shown.json``, loaded when first needed).
     """
 
     #: With ``break_loops``: the share of pixels (read in both frames) that may differ by more
@@ -320,7 +327,9 @@ class Reveal(Policy):
                  prior_floor: float = 0.1, stops: bool = False, learned_poses: bool = False,
                  weighted_risk: bool | None = None, pose_temper: float = 1.0,
                  pose_model: PoseModel | str | os.PathLike | None = None,
-                 risk_model: RiskModel | str | os.PathLike | None = None) -> None:
+                 risk_model: RiskModel | str | os.PathLike | None = None,
+                 shown: float = 0.0,
+                 shown_model: RiskModel | str | os.PathLike | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
         if beam < 1:
@@ -337,6 +346,11 @@ class Reveal(Policy):
         self.risk_top = int(risk_top)
         self._risk_model = (RiskModel.load(risk_model) if isinstance(risk_model, str | os.PathLike)
                             else risk_model)
+        if not 0.0 <= shown <= 1.0:
+            raise ValueError(f"shown must be in [0, 1], got {shown}")
+        self.shown = float(shown)
+        self._shown_model = (RiskModel.load(shown_model)
+                             if isinstance(shown_model, str | os.PathLike) else shown_model)
         self.discount = float(discount)
         self.horizon = int(horizon)
         self.beam = int(beam)
@@ -411,6 +425,14 @@ class Reveal(Policy):
         if self._risk_model is None:
             self._risk_model = shipped_risk_model(self.learned_poses and self.weighted_risk)
         return self._risk_model
+
+    @property
+    def shown_model(self) -> RiskModel:
+        """The learned chance that a push reveals the target (the shipped one unless another
+        was given)."""
+        if self._shown_model is None:
+            self._shown_model = shipped_shown_model()
+        return self._shown_model
 
     @property
     def pose_model(self) -> PoseModel:
@@ -854,15 +876,20 @@ class Reveal(Policy):
                    actions: list[Action], views: list[BodyView],
                    ) -> tuple[list[tuple[float, float, float, Action]], list[int], np.ndarray]:
         """:meth:`ranked`, the indices of its pushes in REVEAL's order and each push's score:
-        ``value - risk * P(lost)`` for the ``risk_top`` of highest value, which are ordered by
-        it, then the rest by value (their score is their value)."""
+        ``value - risk * P(lost)`` (with ``shown``, the value mixed with the learned
+        ``P(shown)``) for the ``risk_top`` of highest value, which are ordered by it, then the
+        rest by value (their score is their value)."""
         ranked = self.ranked(obs, table, poses, actions, views)
         score = np.array([r[0] for r in ranked], dtype=float)
         order = list(range(len(ranked)))
-        if self.risk <= 0 or len(ranked) < 2:
+        if (self.risk <= 0 and self.shown <= 0) or len(ranked) < 2:
             return ranked, order, score
         x = self.risk_features(obs, table, poses, views, ranked)
-        score[: len(x)] = x[:, 0] - self.risk * self.risk_model.predict(x)
+        base = x[:, 0]
+        if self.shown > 0:
+            base = (1.0 - self.shown) * base + self.shown * self.shown_model.predict(x)
+        score[: len(x)] = base - (self.risk * self.risk_model.predict(x) if self.risk > 0
+                                  else 0.0)
         # stable: ties keep value order
         return ranked, sorted(range(len(x)), key=lambda i: -score[i]) + order[len(x):], score
 

@@ -210,12 +210,22 @@ class RiskModel:
 SHIPPED_RISK = Path(__file__).with_name("weights") / "risk.json"
 #: The shipped model for ``Reveal(learned_poses=True)`` (``laxray train-risk --learned-poses``).
 SHIPPED_RISK_POSES = Path(__file__).with_name("weights") / "risk-poses.json"
+#: The shipped chance that a push reveals the target, for ``Reveal(learned_shown=True)``
+#: (``laxray train-risk --label shown --solid``).
+SHIPPED_SHOWN = Path(__file__).with_name("weights") / "shown.json"
 
 
 def shipped_risk_model(learned_poses: bool = False) -> RiskModel:
     """The model shipped with the package: fitted on ``reveal``'s searches with equal pose
     weights, or (``learned_poses``) with the learned ones and the features weighted by them."""
     return _shipped(bool(learned_poses))
+
+
+@lru_cache(maxsize=1)
+def shipped_shown_model() -> RiskModel:
+    """The shipped model of the chance that a push reveals the target (same features and form
+    as the risk model, labelled by whether the push showed the target)."""
+    return RiskModel.load(SHIPPED_SHOWN)
 
 
 @lru_cache(maxsize=2)
