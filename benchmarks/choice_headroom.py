@@ -12,7 +12,8 @@ occluders, ``--scenes`` per count, success at 90 % visible within 10 pushes, exa
 is searched twice with the default policy (``endgame``). The first search takes the policy's
 own choices. In the second, at every step the policy's own choice and the ``--top`` first
 pushes of its order (REVEAL's order over the pushes it offers there, the endgame's widened
-ones included) are each tried in FOSS on the true scene, and the one after which the oracle
+ones included, without the loop rule's filter on those: a few more than the policy offers)
+are each tried in FOSS on the true scene, and the one after which the oracle
 (:func:`laxray.oracle.plan`, at most ``--depth`` pushes) needs the fewest further pushes is
 taken (the policy's own choice on ties). What that second search finds, and in how many
 pushes, bounds what any better judgement among those pushes could gain: a policy that knew

@@ -120,7 +120,8 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
     # weighted risk with learned poses
     policy = Reveal(risk=0.0, learned_poses=spec.learned_poses, solid=spec.solid)
     policy.reset(ExactPerception())
-    rows, lost = [], []
+    rows, labels = [], []
+    shown = spec.label == "shown"
     for _ in range(spec.max_steps):
         obs = render(scene).without_truth()
         views, actions = policy.feasible(obs)
@@ -130,21 +131,20 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
         ranked = policy.ranked(obs, table, poses, actions, views)
         if not ranked:
             break
-        shown = spec.label == "shown"
         if shown or _alive(scene, spec):
             x = policy.risk_features(obs, table, poses, views, ranked, top=spec.top)
             for row, (_, _, _, a) in zip(x, ranked, strict=False):
                 after, _ = push(scene, None, a.direction, a.distance, start=a.start)
                 rows.append(row)
-                lost.append(visible_fraction(after) >= spec.success if shown
-                            else not _alive(after, spec))
+                labels.append(visible_fraction(after) >= spec.success if shown
+                              else not _alive(after, spec))
         choice = ranked[0][3]
         policy.remember(choice, views)
         scene, _ = push(scene, None, choice.direction, choice.distance, start=choice.start)
         if visible_fraction(scene) >= spec.success:
             break
     x = np.asarray(rows, float).reshape(len(rows), len(FEATURES))
-    return x, np.asarray(lost, bool)
+    return x, np.asarray(labels, bool)
 
 
 def _label(args: tuple[tuple[str, int, int, int], RiskSpec]) -> tuple[np.ndarray, np.ndarray]:

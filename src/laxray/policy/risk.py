@@ -165,7 +165,8 @@ class RiskModel:
             raise ValueError("risk model intercept must be finite")
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        """Chance that each row's push loses the search."""
+        """The modelled chance for each row's push: that it loses the search (the risk model), or
+        that it shows the target (a ``--label shown`` model)."""
         z = (np.asarray(x, float) - self.mean) / self.scale
         if self.hidden is not None:
             z = np.tanh(z @ self.hidden[:, :-1].T + self.hidden[:, -1])
@@ -210,7 +211,7 @@ class RiskModel:
 SHIPPED_RISK = Path(__file__).with_name("weights") / "risk.json"
 #: The shipped model for ``Reveal(learned_poses=True)`` (``laxray train-risk --learned-poses``).
 SHIPPED_RISK_POSES = Path(__file__).with_name("weights") / "risk-poses.json"
-#: The shipped chance that a push reveals the target, for ``Reveal(learned_shown=True)``
+#: The shipped chance that a push reveals the target, for ``Reveal(shown=...)``
 #: (``laxray train-risk --label shown --solid``).
 SHIPPED_SHOWN = Path(__file__).with_name("weights") / "shown.json"
 
