@@ -11,14 +11,13 @@ Every scene (FOSS, condition ``--condition``, root seeds ``--seeds``, ``--counts
 occluders, ``--scenes`` per count, success at 90 % visible within 10 pushes, exact perception)
 is searched twice with the default policy (``endgame``). The first search takes the policy's
 own choices. In the second, at every step the policy's own choice and the ``--top`` first
-pushes of its order (REVEAL's order over the pushes it offers there, the endgame's widened
-ones included, without the loop rule's filter on those: a few more than the policy offers)
-are each tried in FOSS on the true scene, and the one after which the oracle
-(:func:`laxray.oracle.plan`, at most ``--depth`` pushes) needs the fewest further pushes is
-taken (the policy's own choice on ties). What that second search finds, and in how many
-pushes, bounds what any better judgement among those pushes could gain: a policy that knew
-where the target is. The gap between the two is what the observation leaves unknown, not
-what the policy fails to offer.
+pushes of its order (``Endgame.last_offered``: REVEAL's order over the pushes it offers
+there, the endgame's widened ones included) are each tried in FOSS on the true scene, and
+the one after which the oracle (:func:`laxray.oracle.plan`, at most ``--depth`` pushes) needs
+the fewest further pushes is taken (the policy's own choice on ties). What that second
+search finds, and in how many pushes, bounds what any better judgement among those pushes
+could gain: a policy that knew where the target is. The gap between the two is what the
+observation leaves unknown, not what the policy fails to offer.
 
 This is an analysis, not a policy: the second search reads the true scene, which no policy
 does.
@@ -70,13 +69,8 @@ def searched(job: tuple[str, int, int, int, int, int, int]) -> dict:
         if choice is None:
             break
         if top > 0:
-            table, poses = policy.surviving(obs, views)
-            offered = policy.unlooped(obs, actions)
-            if policy._in_endgame(poses):
-                offered = offered + policy.end_options(obs, views, offered)
-            ranked, order, _ = policy.risk_order(obs, table, poses, offered, views)
             best = math.inf
-            for a in [choice] + [ranked[i][3] for i in order[:top]]:
+            for a in [choice] + policy.last_offered[:top]:
                 after, _ = push(scene, None, a.direction, a.distance, start=a.start)
                 cost = to_go(after, depth, budget)
                 if cost < best:

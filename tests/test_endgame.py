@@ -12,7 +12,7 @@ from laxray import generate_scene, render
 from laxray.perception.belief import ExactPerception
 from laxray.policy import make_policy
 from laxray.policy.actions import body_views, predict
-from laxray.policy.endgame import Endgame
+from laxray.policy.endgame import Endgame, _key
 from laxray.policy.reveal import Reveal
 from laxray.search import search
 
@@ -72,6 +72,27 @@ def test_the_endgame_offers_each_blade_depth_and_the_push_up_to_the_wall():
     assert len({round(a.start[1], 3) for a in more + left}) == 3
     keys = [(a.label, a.direction, round(a.distance, 3), a.start, a.group) for a in extra]
     assert len(keys) == len(set(keys))
+
+
+def test_last_offered_is_the_set_the_decision_chose_among():
+    s = make_scene([box(1, -0.22, 0.2, sx=0.08, sy=0.08),
+                    box(2, -0.2, 0.4, sx=0.07, sy=0.07, h=0.07)], target_id=2)
+    obs = render(s).without_truth()
+    for pol in (Endgame(), Endgame(poses=0)):
+        pol.reset(ExactPerception())
+        views, actions = pol.feasible(obs)
+        choice = pol.choose(obs, None, actions, views)
+        keys = {_key(a) for a in pol.last_offered}
+        assert choice is not None and _key(choice) in keys
+        assert {_key(a) for a in actions} <= keys
+        if pol.poses == 0:  # REVEAL: its own pushes, its choice first
+            assert len(pol.last_offered) == len(actions)
+            assert pol.last_offered[0] == choice
+        else:  # the endgame: the widened pushes too
+            _, poses = pol.surviving(obs, views)
+            assert pol._in_endgame(poses)
+            extra = pol.end_options(obs, views, actions)
+            assert extra and {_key(a) for a in extra} <= keys
 
 
 def test_seeded_decisions_repeat_exactly():

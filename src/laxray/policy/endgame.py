@@ -128,6 +128,17 @@ class Endgame(StepSeeded, Reveal):
         3,600 against 3,416; docs/endgame.md).
     **kwargs
         :class:`~laxray.policy.reveal.Reveal`'s other parameters.
+
+    Attributes
+    ----------
+    last_offered : list of Action
+        The pushes the last decision chose among, in REVEAL's order: its own pushes, and the
+        widened ones too when it was played as the endgame (outside the endgame the first is
+        the choice).
+    last_scores : list of float
+        The imagined scenes' mean score of each push scored in the last decision (empty
+        outside the endgame; NaN for a push whose scoring stopped once it could no longer
+        beat REVEAL's choice by ``margin``).
     """
 
     def __init__(self, poses: int = 64, samples: int = 16, top: int = 12, later: float = 0.5,
@@ -201,6 +212,7 @@ class Endgame(StepSeeded, Reveal):
         super().reset(perception)
         self._step = 0
         self.last_scores: list[float] = []
+        self.last_offered: list[Action] = []
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """REVEAL's feasible pushes; with ``spare``, when none is left, the widened ones
@@ -327,6 +339,7 @@ class Endgame(StepSeeded, Reveal):
             ranked, order, _ = self.risk_order(obs, table, poses, actions, views)
             self._step += 1
             self.last_scores = []
+            self.last_offered = [ranked[i][3] for i in order]
             if not ranked:
                 return None
             choice = ranked[order[0]][3]  # REVEAL's
@@ -337,6 +350,7 @@ class Endgame(StepSeeded, Reveal):
                 extra = [a for a in extra if not self._repeats(a, made)]
             if extra:
                 ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)
+                self.last_offered = [ranked[i][3] for i in order]
         finally:
             self._memo = None
         head = [ranked[i][3] for i in order[: self.top]]
