@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
+from functools import cached_property
 
 import numba as nb
 import numpy as np
@@ -246,6 +247,21 @@ class PoseTable:
         """Amodal pixel count of each pose."""
         return np.diff(self.start)
 
+    @cached_property
+    def cells(self) -> np.ndarray:
+        """``(n, 3)``: how far each grid pose's cell reaches from it, ``(hx, hy, dyaw)``: half
+        the grid's steps in x and y among the poses of its yaw, and half its yaw step (the
+        targets a pose stands for, turns near a wall aside; 0 along an axis of one value)."""
+        out = np.zeros((len(self.poses), 3))
+        yaws = np.unique(self.poses[:, 2])
+        out[:, 2] = 0.5 * float(np.min(np.diff(yaws))) if len(yaws) > 1 else 0.0
+        for yaw in yaws:
+            rows = self.poses[:, 2] == yaw
+            for axis in (0, 1):
+                values = np.unique(self.poses[rows, axis])
+                out[rows, axis] = 0.5 * float(np.min(np.diff(values))) if len(values) > 1 else 0.0
+        return out
+
     def mask(self, i: int) -> np.ndarray:
         """Amodal mask of pose ``i``."""
         m = np.zeros(self.shape[0] * self.shape[1], dtype=bool)
@@ -349,6 +365,43 @@ def pose_table(camera: Camera, shelf: Shelf, target_size: tuple[float, float, fl
     if len(_TABLES) > 8:
         _TABLES.popitem(last=False)
     return table
+
+
+def pose_disagreement(obs: Observation, poses: np.ndarray, depth_tol: float = 0.005,
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """How far each of any target poses is from the view, taken exactly (no grid slack).
+
+    Parameters
+    ----------
+    obs : Observation
+        The view: its depth, target mask, camera and target size.
+    poses : numpy.ndarray
+        ``(n, 3)`` poses ``(x, y, yaw)`` in the shelf frame.
+    depth_tol : float
+        Metres by which the target's surface must be nearer than the observed one to count
+        as seen.
+
+    Returns
+    -------
+    violations, missing : numpy.ndarray
+        ``(n,)``: the share of each pose's amodal pixels at which the camera would see the
+        target but sees something else, and the share of the observed target pixels outside
+        its amodal mask (0 when none is observed).
+    """
+    sx, sy, h = (float(v) for v in obs.target_size)
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    if not len(poses):
+        return np.zeros(0), np.zeros(0)
+    foot = np.stack([box_vertices((p[0], p[1]), (sx, sy), p[2]) for p in poses])
+    cam = obs.camera
+    index, depth, start = _pose_pixels(cam.position, cam.rotation,
+                                       np.ascontiguousarray(cam.world_to_camera), cam.fx,
+                                       cam.fy, cam.cx, cam.cy, cam.width, cam.height, foot, h)
+    d = np.ascontiguousarray(obs.depth, dtype=np.float32).ravel()
+    m = np.ascontiguousarray(obs.target_mask, dtype=bool).ravel()
+    violations, missing, _ = _consistency(d, m, int(np.count_nonzero(m)), index, depth, start,
+                                          index, start, depth_tol, 1.0, 1.0)
+    return violations, missing
 
 
 @dataclass(frozen=True, eq=False)

@@ -43,13 +43,13 @@ import numpy as np
 
 from ..observation import Observation
 from ..perception.belief import Belief, Perception
-from ..render import visible_fraction
+from ..render import target_pixels, visible_fraction
 from ..scene import Scene
 from ..sim.physics import push
 from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
-from .hypotheses import StepSeeded, decision_scenes, model_blade
+from .hypotheses import StepSeeded, decision_scenes, fitted_poses, model_blade
 from .reveal import Reveal, _moved
 
 
@@ -105,6 +105,25 @@ class Endgame(StepSeeded, Reveal):
     clearance : float or None
         Least gap (metres) between the imagined target and every imagined body
         (:class:`~laxray.policy.hypotheses.Imagination`); None lets them overlap by 2 mm.
+    end_shortest : float or None
+        The shortest widened push, metres (None: REVEAL's, 0.01). A body a few millimetres
+        from the wall can still uncover the last tenth of a target partly seen behind it.
+    end_wall_gap : float or None
+        What the widened pushes up to the wall (``end_margin``) keep between the body's seen
+        side and the wall (None: REVEAL's clearance from a seen point, 5 mm).
+    fit : bool
+        Once part of the target is seen, draw the imagined targets from poses fitted to the
+        view within the surviving grid poses' cells
+        (:func:`~laxray.policy.hypotheses.fitted_poses`), not from the grid poses (whose
+        weights then no longer apply).
+    gain : bool
+        An imagined scene counts a push as revealing the target when its target gains there
+        what the real one lacks (``success`` less the share the camera sees of it now), not
+        when it ends at ``success`` visible: each scene's threshold is ``success`` plus how
+        much more of its target it shows than the camera does (:meth:`thresholds`). The grid
+        places a partly seen target only to within half a grid step, and at its grid pose an
+        imagined target may show fully where the camera sees 89 % of it: every push then
+        "reveals" it there.
     stall : int
         Also play the endgame, whatever the number of poses alive, once this many pushes in a
         row have ruled out no pose (0: never). Such a search is going round pushes whose
@@ -148,7 +167,10 @@ class Endgame(StepSeeded, Reveal):
                  end_retry: float | None = 0.005,
                  early_retry: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
-                 clearance: float | None = None, stall: int = 0, seed: int = 0,
+                 clearance: float | None = None, gain: bool = False, fit: bool = False,
+                 end_shortest: float | None = None, end_wall_gap: float | None = None,
+                 stall: int = 0,
+                 seed: int = 0,
                  blade: BladeSpec | None = None, solid: bool = True, spare: bool = True,
                  **kwargs) -> None:
         super().__init__(solid=solid, **kwargs)
@@ -188,6 +210,14 @@ class Endgame(StepSeeded, Reveal):
         if clearance is not None and not clearance >= 0.0:
             raise ValueError(f"clearance must be >= 0 or None, got {clearance}")
         self.clearance = None if clearance is None else float(clearance)
+        self.gain = bool(gain)
+        self.fit = bool(fit)
+        if end_shortest is not None and not end_shortest > 0.0:
+            raise ValueError(f"end_shortest must be > 0 or None, got {end_shortest}")
+        self.end_shortest = None if end_shortest is None else float(end_shortest)
+        if end_wall_gap is not None and not end_wall_gap >= 0.0:
+            raise ValueError(f"end_wall_gap must be >= 0 or None, got {end_wall_gap}")
+        self.end_wall_gap = None if end_wall_gap is None else float(end_wall_gap)
         if stall < 0:
             raise ValueError(f"stall must be >= 0, got {stall}")
         self.stall = int(stall)
@@ -232,7 +262,9 @@ class Endgame(StepSeeded, Reveal):
         margins = [self.wall_margin] + ([] if self.end_margin is None else [self.end_margin])
         for ins in [(x,) for x in self.end_insertions] or [self.insertions]:
             for m in margins:
-                for a in self.options(obs, views, insertions=ins, wall_margin=m):
+                wc = self.end_wall_gap if m == self.end_margin else None
+                for a in self.options(obs, views, insertions=ins, wall_margin=m,
+                                      min_distance=self.end_shortest, wall_clearance=wc):
                     k = _key(a)
                     if k not in have and not self._is_blocked(a, views):
                         have.add(k)
@@ -292,17 +324,19 @@ class Endgame(StepSeeded, Reveal):
         if not scenes:
             return out
         n = len(scenes)
+        goal = self.thresholds(obs, scenes)
         # what each push leaves in each scene; True where it reveals the target
         after = [[push(s, None, a.direction, a.distance, blade=self._blade, start=a.start)[0]
                   for s in scenes] for a in actions]
-        shown = np.array([[visible_fraction(x) >= self.success for x in row] for row in after])
+        shown = np.array([[visible_fraction(x) >= goal[j] for j, x in enumerate(row)]
+                          for row in after])
         plans: list[dict[tuple, bool]] = [{} for _ in scenes]  # per scene: layout -> a way
 
         def way(k: int, j: int) -> bool:
             key = tuple(b.position for b in after[k][j].bodies)  # pushes only translate
             if key not in plans[j]:
-                plans[j][key] = plan(after[k][j], self.success, self.depth, self.budget,
-                                     blade=self._blade) is not None
+                plans[j][key] = goal[j] <= 1.0 and plan(
+                    after[k][j], goal[j], self.depth, self.budget, blade=self._blade) is not None
             return plans[j][key]
 
         # the most each push can still add from scene j on: 1 per reveal, later per other
@@ -323,6 +357,20 @@ class Endgame(StepSeeded, Reveal):
             if k == keep:
                 need = out[k] + self.margin
         return out
+
+    def thresholds(self, obs: Observation, scenes: list[Scene]) -> np.ndarray:
+        """The visible share at which each imagined scene counts its target as revealed:
+        ``success``, or with ``gain``, ``success`` plus the share of its target that scene
+        shows beyond what the camera sees now (above 1 where it can never be reached)."""
+        goal = np.full(len(scenes), self.success)
+        if not self.gain:
+            return goal
+        seen = int(np.count_nonzero(obs.target_mask))
+        for j, s in enumerate(scenes):
+            visible, total = target_pixels(s)
+            if total:
+                goal[j] += (visible - seen) / total
+        return goal
 
     def choose(self, obs: Observation, belief: Belief, actions: list[Action],
                views: list[BodyView]) -> Action | None:
@@ -359,10 +407,15 @@ class Endgame(StepSeeded, Reveal):
         if choice not in head:
             head = [choice, *head[: self.top - 1]]
         weights = None if self._weights is None else self._weights[poses]
+        targets = table.poses[poses]
+        if self.fit and np.any(obs.target_mask):
+            rng = np.random.default_rng([self.seed, self._step, 1])
+            targets = fitted_poses(obs, targets, table.cells[poses], rng)
+            weights = None
         mine = head.index(choice)
         # where a body could stand unseen: the poses the current view alone leaves open
         hidden = table.poses[np.flatnonzero(self._view_keep)] if self.hidden > 0 else None
-        score = self.scores(obs, views, table.poses[poses], head, weights, keep=mine,
+        score = self.scores(obs, views, targets, head, weights, keep=mine,
                             hidden_poses=hidden)
         self.last_scores = score.tolist()
         best = int(np.argmax(np.nan_to_num(score, nan=-np.inf)))  # the first of equals

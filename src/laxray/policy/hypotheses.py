@@ -16,6 +16,12 @@ hypotheses are only as good as the observation and the depth prior.
 * **Target.** A pose drawn uniformly from the surviving poses (a box of the target's size),
   redrawn when it overlaps a seen body.
 * **Not imagined.** Bodies the camera does not see at all.
+* **A partly seen target** (:func:`fitted_poses`). A grid pose stands for every target within
+  half a grid step of it (``PoseTable.cells``), so the grid places a target part of which the
+  camera sees only that well: at its grid pose the imagined target may show pixels the camera
+  sees as something else, or show fully where the camera sees 89 % of it, and then every push
+  "reveals" it there. :func:`fitted_poses` searches the surviving poses' cells for poses whose
+  mask agrees with the view exactly, to draw the imagined targets from instead.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import numpy as np
 
 from ..geometry import box_vertices, convex_hull, gap
 from ..observation import Observation
+from ..perception.occupancy import pose_disagreement
 from ..scene import Body, Scene
 from ..sim.physics import Blade
 from .actions import BladeSpec, BodyView
@@ -218,6 +225,46 @@ class Imagination:
                     out.append(s)
                     break
         return out
+
+
+def fitted_poses(obs: Observation, poses: np.ndarray, cells: np.ndarray,
+                 rng: np.random.Generator, draws: int = 16, keep: int = 32, rounds: int = 3,
+                 tol: float = 0.02) -> np.ndarray:
+    """Target poses within the cells of ``poses`` that agree with a view in which part of the
+    target is seen.
+
+    ``draws`` poses are drawn uniformly in each pose's cell (``cells``: half extents in x, y and
+    yaw, :attr:`~laxray.perception.occupancy.PoseTable.cells`), beside the grid pose itself;
+    the ``keep`` that disagree least with the view
+    (:func:`~laxray.perception.occupancy.pose_disagreement`: the share of the pose's pixels
+    where the camera would see the target and sees something else, plus the share of the seen
+    target pixels it does not cover) are each drawn again ``draws // 2`` times within half the
+    last spread of it, ``rounds`` times. Returns the kept poses that disagree by at most
+    ``tol`` more than the best, as ``(m, 3)``, best first; ``poses`` unchanged when the view
+    shows none of the target.
+    """
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    if not len(poses) or not np.any(obs.target_mask):
+        return poses
+    cells = np.asarray(cells, dtype=float).reshape(-1, 3)
+    jitter = rng.uniform(-1.0, 1.0, (len(poses), draws, 3)) * cells[:, None, :]
+    cand = np.concatenate([poses, (poses[:, None, :] + jitter).reshape(-1, 3)])
+    spread = np.concatenate([cells, np.repeat(cells, draws, axis=0)])
+    violations, missing = pose_disagreement(obs, cand)
+    bad = violations + missing
+    for _ in range(rounds):
+        best = np.argsort(bad, kind="stable")[:keep]
+        cand, spread, bad = cand[best], 0.5 * spread[best], bad[best]
+        more = cand[:, None, :] + rng.uniform(-1.0, 1.0, (len(cand), max(draws // 2, 1), 3)) \
+            * spread[:, None, :]
+        more = more.reshape(-1, 3)
+        v, m = pose_disagreement(obs, more)
+        cand = np.concatenate([cand, more])
+        spread = np.concatenate([spread, np.repeat(spread, max(draws // 2, 1), axis=0)])
+        bad = np.concatenate([bad, v + m])
+    best = np.argsort(bad, kind="stable")[:keep]
+    cand, bad = cand[best], bad[best]
+    return cand[bad <= bad[0] + tol]
 
 
 def model_blade(spec: BladeSpec | None = None) -> Blade:

@@ -96,7 +96,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  wall_margin: float = 0.0,
                  extra: tuple[np.ndarray, np.ndarray] | None = None,
                  blade_pad: float = 0.0, edge_margin: float = 0.0,
-                 edge_pad: float = 0.0) -> list[Action]:
+                 edge_pad: float = 0.0, wall_clearance: float | None = None) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -121,6 +121,10 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     wall_margin : float
         Room left between a body pushed towards a wall and the wall, metres (a blade's width
         and its clearances, 0.02, keeps the body pushable back).
+    wall_clearance : float, optional
+        What the push keeps from the wall beyond ``wall_margin`` (None: ``clearance``, as from
+        a seen body). At 0 a push may end with the body's seen side at the wall; a body whose
+        unseen side stands further out is stopped by the wall, as in both worlds.
     plate : bool
         Shorten a push so that the blade's plate, which runs from the open front to its tip,
         stops short of every seen body (and the target's seen pixels) it would otherwise sweep
@@ -224,7 +228,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 margin = wall_margin
                 if edge_margin > 0 and not seen_edge(obs, last, direction):
                     margin = wall_margin + edge_margin
-                room = min(gap, wall - margin) - clearance
+                wc = clearance if wall_clearance is None else wall_clearance
+                room = min(gap - clearance, wall - margin - wc)
                 if who > 0 and gap < wall and gap < touch:
                     room = -math.inf  # a longer row than max_group: not planned
                 break
