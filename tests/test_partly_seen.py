@@ -86,7 +86,7 @@ def test_gain_asks_each_scene_for_what_the_real_target_lacks():
     shown_more = make_scene([box(1, -0.06, 0.2, sx=0.08, sy=0.08),
                              box(2, 0.02, 0.4, sx=0.07, sy=0.07, h=0.07)], target_id=2)
     assert visible_fraction(shown_more) > visible_fraction(scene)
-    plain, gain = Endgame(), Endgame(gain=True)
+    plain, gain = Endgame(gain=False), Endgame()
     assert np.allclose(plain.thresholds(obs, [scene, shown_more]), plain.success)
     goal = gain.thresholds(obs, [scene, shown_more])
     assert goal[0] == pytest.approx(gain.success)  # the true scene: as it is
@@ -103,13 +103,13 @@ def _at_the_wall():
     return s, render(s).without_truth()
 
 
-def test_short_pushes_up_to_the_wall_are_offered_only_when_asked_for():
+def test_short_pushes_up_to_the_wall_are_offered_with_both_options():
     scene, obs = _at_the_wall()
     views = body_views(obs)
     assert 0.85 < visible_fraction(scene) < 0.9
-    for kw, wanted in (({}, False), ({"end_shortest": 0.003}, False),
-                       ({"end_wall_gap": 0.0}, False),
-                       ({"end_shortest": 0.003, "end_wall_gap": 0.0}, True)):
+    for kw, wanted in (({"end_shortest": None, "end_wall_gap": None}, False),
+                       ({"end_wall_gap": None}, False), ({"end_shortest": None}, False),
+                       ({}, True)):
         pol = Endgame(**kw)
         pol.reset(ExactPerception())
         _, actions = pol.feasible(obs)

@@ -123,7 +123,8 @@ class Endgame(StepSeeded, Reveal):
         much more of its target it shows than the camera does (:meth:`thresholds`). The grid
         places a partly seen target only to within half a grid step, and at its grid pose an
         imagined target may show fully where the camera sees 89 % of it: every push then
-        "reveals" it there.
+        "reveals" it there. (``end_shortest``, ``end_wall_gap``, ``fit`` and ``gain`` are on
+        by default since 2026-12-21 (5): docs/endgame.md, "A target partly seen".)
     stall : int
         Also play the endgame, whatever the number of poses alive, once this many pushes in a
         row have ruled out no pose (0: never). Such a search is going round pushes whose
@@ -167,8 +168,8 @@ class Endgame(StepSeeded, Reveal):
                  end_retry: float | None = 0.005,
                  early_retry: bool = False,
                  depth_factor: tuple[float, float] = (0.7, 1.3), hidden: float = 0.0,
-                 clearance: float | None = None, gain: bool = False, fit: bool = False,
-                 end_shortest: float | None = None, end_wall_gap: float | None = None,
+                 clearance: float | None = None, gain: bool = True, fit: bool = True,
+                 end_shortest: float | None = 0.003, end_wall_gap: float | None = 0.0,
                  stall: int = 0,
                  seed: int = 0,
                  blade: BladeSpec | None = None, solid: bool = True, spare: bool = True,
@@ -437,8 +438,10 @@ def _endgame(**kwargs) -> Policy:
 
 @register("posterior")
 def _posterior(**kwargs) -> Policy:
-    # measured (docs/posterior.md) as endgame was before its default took ``solid`` and
-    # ``spare``
-    pol = Endgame(**{"learned_poses": True, "solid": False, "spare": False, **kwargs})
+    # measured (docs/posterior.md) as endgame was before its default took ``solid``,
+    # ``spare`` and the partly seen target's options
+    pol = Endgame(**{"learned_poses": True, "solid": False, "spare": False,
+                     "end_shortest": None, "end_wall_gap": None, "fit": False, "gain": False,
+                     **kwargs})
     pol.name = "posterior"
     return pol
