@@ -230,8 +230,8 @@ class Imagination:
 def fitted_poses(obs: Observation, poses: np.ndarray, cells: np.ndarray,
                  rng: np.random.Generator, draws: int = 16, keep: int = 32, rounds: int = 3,
                  tol: float = 0.02) -> np.ndarray:
-    """Target poses within the cells of ``poses`` that agree with a view in which part of the
-    target is seen.
+    """Target poses near ``poses`` (within twice their cells) that agree with a view in which
+    part of the target is seen.
 
     ``draws`` poses are drawn uniformly in each pose's cell (``cells``: half extents in x, y and
     yaw, :attr:`~laxray.perception.occupancy.PoseTable.cells`), beside the grid pose itself;
