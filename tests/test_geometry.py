@@ -13,6 +13,7 @@ from shapely.geometry import Point, Polygon
 from laxray.geometry import (
     Footprint,
     box_vertices,
+    boxes_vertices,
     convex_hull,
     gap,
     polygon_is_convex_ccw,
@@ -24,6 +25,16 @@ def shapely_of(f: Footprint):
     if len(f.vertices) == 1:
         return Point(f.vertices[0]).buffer(f.radius, quad_segs=256)
     return Polygon(f.vertices)
+
+
+def test_boxes_vertices_are_box_vertices_to_the_bit():
+    rng = np.random.default_rng(5)
+    centers = rng.uniform(-0.3, 0.6, (500, 2))
+    yaws = rng.uniform(-4.0, 4.0, 500)
+    many = boxes_vertices(centers, (0.14, 0.07), yaws)
+    one = np.stack([box_vertices(tuple(c), (0.14, 0.07), y)
+                    for c, y in zip(centers, yaws, strict=True)])
+    assert many.shape == (500, 4, 2) and np.array_equal(many, one)
 
 
 def test_box_vertices_ccw_and_rotated():

@@ -339,6 +339,18 @@ def box_vertices(center: tuple[float, float], size: tuple[float, float], yaw: fl
     return local @ rot.T + np.asarray(center, dtype=float)
 
 
+def boxes_vertices(centers: np.ndarray, size: tuple[float, float], yaws: np.ndarray,
+                   ) -> np.ndarray:
+    """:func:`box_vertices` of many rectangles of one ``size`` at once: ``(n, 4, 2)`` for
+    ``centers`` ``(n, 2)`` and ``yaws`` ``(n,)`` (the same corners, to the bit)."""
+    hx, hy = 0.5 * size[0], 0.5 * size[1]
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    yaws = np.asarray(yaws, dtype=float)
+    c, s = np.cos(yaws), np.sin(yaws)
+    rot_t = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], 1)  # each rot.T
+    return local[None] @ rot_t + np.asarray(centers, dtype=float)[:, None, :]
+
+
 def polygon_is_convex_ccw(vertices: np.ndarray) -> str | None:
     """Explain why ``vertices`` is not a strictly convex polygon, or return None.
 

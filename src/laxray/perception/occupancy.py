@@ -45,7 +45,7 @@ import numba as nb
 import numpy as np
 
 from ..camera import Camera
-from ..geometry import box_vertices
+from ..geometry import box_vertices, boxes_vertices
 from ..observation import Observation
 from ..render import _hit, _pixel_box, background
 from ..scene import Shelf
@@ -320,6 +320,12 @@ def turn_matched(grid: GridSpec | None, target_size: tuple[float, float, float])
 _TABLES: OrderedDict[tuple, PoseTable] = OrderedDict()
 
 
+def _camera_args(camera: Camera) -> tuple:
+    """The camera's pose and intrinsics as :func:`_pose_pixels` takes them."""
+    return (camera.position, camera.rotation, np.ascontiguousarray(camera.world_to_camera),
+            camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+
+
 def pose_table(camera: Camera, shelf: Shelf, target_size: tuple[float, float, float],
                grid: GridSpec | None = None) -> PoseTable:
     """The (cached) pose table for a camera, shelf, target size and grid."""
@@ -354,8 +360,7 @@ def pose_table(camera: Camera, shelf: Shelf, target_size: tuple[float, float, fl
                 full.append(box_vertices((x, y), (2 * a, 2 * b), yaw))
                 core.append(box_vertices((x, y), (max(2 * ca, 1e-6), max(2 * cb, 1e-6)), yaw))
                 grown.append(box_vertices((x, y), (2 * ga, 2 * gb), yaw))
-    args = (camera.position, camera.rotation, np.ascontiguousarray(camera.world_to_camera),
-            camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+    args = _camera_args(camera)
     index, depth, start = _pose_pixels(*args, np.stack(full), h)
     cindex, cdepth, cstart = _pose_pixels(*args, np.stack(core), h)
     gindex, _, gstart = _pose_pixels(*args, np.stack(grown), h)
@@ -392,11 +397,8 @@ def pose_disagreement(obs: Observation, poses: np.ndarray, depth_tol: float = 0.
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     if not len(poses):
         return np.zeros(0), np.zeros(0)
-    foot = np.stack([box_vertices((p[0], p[1]), (sx, sy), p[2]) for p in poses])
-    cam = obs.camera
-    index, depth, start = _pose_pixels(cam.position, cam.rotation,
-                                       np.ascontiguousarray(cam.world_to_camera), cam.fx,
-                                       cam.fy, cam.cx, cam.cy, cam.width, cam.height, foot, h)
+    foot = boxes_vertices(poses[:, :2], (sx, sy), poses[:, 2])
+    index, depth, start = _pose_pixels(*_camera_args(obs.camera), foot, h)
     d = np.ascontiguousarray(obs.depth, dtype=np.float32).ravel()
     m = np.ascontiguousarray(obs.target_mask, dtype=bool).ravel()
     violations, missing, _ = _consistency(d, m, int(np.count_nonzero(m)), index, depth, start,

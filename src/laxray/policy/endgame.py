@@ -260,10 +260,11 @@ class Endgame(StepSeeded, Reveal):
         none that repeats one of ``actions`` or is known to fail."""
         have = {_key(a) for a in actions}
         out = []
-        margins = [self.wall_margin] + ([] if self.end_margin is None else [self.end_margin])
+        # (wall margin, what is kept from the wall beyond it): REVEAL's, and up to the wall
+        margins = [(self.wall_margin, None)] + (
+            [] if self.end_margin is None else [(self.end_margin, self.end_wall_gap)])
         for ins in [(x,) for x in self.end_insertions] or [self.insertions]:
-            for m in margins:
-                wc = self.end_wall_gap if m == self.end_margin else None
+            for m, wc in margins:
                 for a in self.options(obs, views, insertions=ins, wall_margin=m,
                                       min_distance=self.end_shortest, wall_clearance=wc):
                     k = _key(a)

@@ -252,15 +252,16 @@ def fitted_poses(obs: Observation, poses: np.ndarray, cells: np.ndarray,
     spread = np.concatenate([cells, np.repeat(cells, draws, axis=0)])
     violations, missing = pose_disagreement(obs, cand)
     bad = violations + missing
+    per = max(draws // 2, 1)  # draws around each kept pose in a round
     for _ in range(rounds):
         best = np.argsort(bad, kind="stable")[:keep]
         cand, spread, bad = cand[best], 0.5 * spread[best], bad[best]
-        more = cand[:, None, :] + rng.uniform(-1.0, 1.0, (len(cand), max(draws // 2, 1), 3)) \
+        more = cand[:, None, :] + rng.uniform(-1.0, 1.0, (len(cand), per, 3)) \
             * spread[:, None, :]
         more = more.reshape(-1, 3)
         v, m = pose_disagreement(obs, more)
         cand = np.concatenate([cand, more])
-        spread = np.concatenate([spread, np.repeat(spread, max(draws // 2, 1), axis=0)])
+        spread = np.concatenate([spread, np.repeat(spread, per, axis=0)])
         bad = np.concatenate([bad, v + m])
     best = np.argsort(bad, kind="stable")[:keep]
     cand, bad = cand[best], bad[best]

@@ -182,6 +182,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         owner = np.concatenate([owner, np.asarray(extra[1], owner.dtype)])
     hw = obs.shelf.width / 2
     t2 = blade.thickness / 2
+    wall_clear = clearance if wall_clearance is None else wall_clearance
     out: list[Action] = []
     for v in views:
         for direction in DIRECTIONS:
@@ -228,8 +229,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 margin = wall_margin
                 if edge_margin > 0 and not seen_edge(obs, last, direction):
                     margin = wall_margin + edge_margin
-                wc = clearance if wall_clearance is None else wall_clearance
-                room = min(gap - clearance, wall - margin - wc)
+                room = min(gap - clearance, wall - margin - wall_clear)
                 if who > 0 and gap < wall and gap < touch:
                     room = -math.inf  # a longer row than max_group: not planned
                 break

@@ -619,8 +619,6 @@ class Reveal(Policy):
         ``wall_clearance`` (:func:`~laxray.policy.options.push_options`'), when given, in
         place of the policy's own."""
         extra = {} if min_distance is None else {"min_distance": float(min_distance)}
-        if wall_clearance is not None:
-            extra["wall_clearance"] = float(wall_clearance)
         return push_options(obs, views, max_group=self.max_group if self.chains else 1,
                             fractions=self.fractions,
                             insertions=self.insertions if insertions is None else insertions,
@@ -629,7 +627,8 @@ class Reveal(Policy):
                             plate=self.plate,
                             hold=self.chain_hold, apart=self.chain_apart,
                             extra=self._remembered_points(obs, views), blade_pad=self.blade_pad,
-                            edge_margin=self.edge_margin, edge_pad=self.edge_pad, **extra)
+                            edge_margin=self.edge_margin, edge_pad=self.edge_pad,
+                            wall_clearance=wall_clearance, **extra)
 
     def _remembered_points(self, obs: Observation, views: list[BodyView],
                            ) -> tuple[np.ndarray, np.ndarray] | None:
