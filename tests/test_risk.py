@@ -19,6 +19,7 @@ from laxray.perception.belief import ExactPerception
 from laxray.policy.actions import body_views
 from laxray.policy.reveal import Reveal
 from laxray.policy.risk import (
+    DEFAULT_FEATURES,
     FEATURES,
     SHIPPED_RISK,
     SHIPPED_SHOWN,
@@ -166,12 +167,11 @@ def test_load_names_what_is_wrong(tmp_path: Path):
     with pytest.raises(ValueError, match="not JSON"):
         RiskModel.load(bad)
     d = shipped_risk_model().to_dict()
-    d["features"] = d["features"][:-1]
-    d["mean"], d["scale"], d["coef"] = d["mean"][:-1], d["scale"][:-1], d["coef"][:-1]
-    old = tmp_path / "old.json"
-    old.write_text(json.dumps(d))
-    with pytest.raises(ValueError, match="this version needs"):
-        RiskModel.load(old)
+    d["features"][-1] = "from_a_newer_version"
+    new = tmp_path / "new.json"
+    new.write_text(json.dumps(d))
+    with pytest.raises(ValueError, match="new.json: unknown risk features"):
+        RiskModel.load(new)
     d = shipped_risk_model().to_dict()
     del d["coef"]
     with pytest.raises(ValueError, match="not a risk model"):
@@ -182,7 +182,7 @@ def test_load_names_what_is_wrong(tmp_path: Path):
 
 def test_the_shipped_model_says_how_it_was_made():
     m = RiskModel.load(SHIPPED_RISK)
-    assert m.features == FEATURES
+    assert m.features == DEFAULT_FEATURES
     assert m.meta["command"].startswith("laxray train-risk")
     assert m.meta["rows"] > 1000 and 0 < m.meta["lost"] < m.meta["rows"]
     assert 0.5 < m.meta["held_out_auc"] <= 1.0
@@ -290,7 +290,7 @@ def test_train_risk_command_says_when_no_push_was_lost(tmp_path: Path, capsys):
 
 def test_the_shipped_shown_model_says_how_it_was_made():
     m = shipped_shown_model()
-    assert m.features == FEATURES and RiskModel.load(SHIPPED_SHOWN).meta == m.meta
+    assert m.features == DEFAULT_FEATURES and RiskModel.load(SHIPPED_SHOWN).meta == m.meta
     assert m.meta["command"].startswith("laxray train-risk")
     assert "--label shown" in m.meta["command"]
     assert m.meta["spec"]["label"] == "shown"
@@ -349,3 +349,50 @@ def test_train_risk_command_fits_a_shown_model(tmp_path: Path, capsys):
                                                 "shown": m.meta["shown"]}}
     code = main(["train-risk", "--label", "found", "--out", str(out), "--no-progress"])
     assert code == 2 and "invalid choice" in capsys.readouterr().err
+
+
+def test_lanes_counts_the_ways_in_a_push_parks_a_body_across():
+    from dataclasses import replace
+
+    from conftest import box, make_scene
+
+    from laxray.policy.actions import candidates
+    from laxray.policy.risk import _lanes_blocked, _open_lanes
+
+    # a body in front on the left, a deeper one right of centre, the target behind it
+    scene = make_scene([box(1, -0.15, 0.10, 0.06, 0.06), box(2, 0.05, 0.35, 0.06, 0.06),
+                        box(3, 0.05, 0.50, 0.04, 0.04, h=0.05)], 3)
+    obs = render(scene).without_truth()
+    views = body_views(obs)
+    by = {v.label: v for v in views}
+    front = next(v for v in views if v.x_max < -0.05)
+    deep = next(v for v in views if v.x_min > -0.05)
+    lanes = _open_lanes(obs, views)
+    assert {lab for lab, _, _ in lanes} == {front.label, deep.label}
+    right = next(a for a in candidates(obs, views=views)
+                 if a.label == front.label and a.direction == "right")
+    # parked across the deeper body's left way in (its seen left side less 1 cm), or short of it
+    across = replace(right, distance=deep.x_min - 0.01 - front.x_max + right.approach)
+    short = replace(right, distance=0.03 + right.approach)
+    assert _lanes_blocked(lanes, across, by) == 1.0
+    assert _lanes_blocked(lanes, short, by) == 0.0
+    left = next(a for a in candidates(obs, views=views)
+                if a.label == front.label and a.direction == "left")
+    assert _lanes_blocked(lanes, left, by) == 0.0
+
+
+def test_a_model_reads_the_features_it_was_fitted_on():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, N))
+    y = x[:, FEATURES.index("wall_gap")] + 0.3 * rng.normal(size=400) > 0.8
+    names = tuple(f for f in FEATURES if f != "lanes")
+    part = fit_risk(x, y, features=names)
+    assert part.features == names and len(part.coef) == N - 1
+    assert fit_risk(x, y, features=DEFAULT_FEATURES).features == DEFAULT_FEATURES
+    assert auc(y, part.predict(x)) > 0.8
+    # a column it was not fitted on changes nothing
+    x2 = x.copy()
+    x2[:, FEATURES.index("lanes")] = rng.normal(size=400)
+    assert np.array_equal(part.predict(x), part.predict(x2))
+    with pytest.raises(ValueError, match="unknown risk features"):
+        fit_risk(x, y, features=("value", "nonsense"))

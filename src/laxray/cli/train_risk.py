@@ -55,6 +55,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="what a tried push is labelled: lost (the risk model, as shipped in "
                         "risk.json) or shown (the push reveals the target: a model for "
                         "reveal's shown_model, as shipped in shown.json; needs no oracle)")
+    p.add_argument("--lanes", action="store_true",
+                   help="fit on the lanes features too (the ways in to unmoved bodies that a "
+                        "push's moved bodies block, and the same for a row ending at its "
+                        "wall; an option under trial, not in the "
+                        "shipped models)")
     add_training_run_options(p)
     p.set_defaults(func=cmd_train_risk)
     return p
@@ -65,6 +70,7 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     import os
 
     from ..learn.risk import RiskSpec, train_risk
+    from ..policy.risk import DEFAULT_FEATURES, FEATURES
 
     out = check_model_out(args.out, "risk.json")
     check_l2(args.l2)
@@ -80,7 +86,8 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
         "train-risk", len(spec.jobs()), args.no_progress,
         lambda progress, command: train_risk(
             spec, workers=args.workers or os.cpu_count() or 1, l2=args.l2, progress=progress,
-            command=command, hidden=args.hidden))
+            command=command, hidden=args.hidden,
+            features=FEATURES if args.lanes else DEFAULT_FEATURES))
     model.save(out)
     m = model.meta
     held = m["held_out_auc"]

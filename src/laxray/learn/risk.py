@@ -24,7 +24,7 @@ from ..bench.conditions import PAPER, get_condition
 from ..oracle import plan
 from ..perception.belief import ExactPerception
 from ..policy.reveal import Reveal
-from ..policy.risk import FEATURES, RiskModel, auc, fit_risk
+from ..policy.risk import DEFAULT_FEATURES, FEATURES, RiskModel, auc, fit_risk
 from ..render import render, visible_fraction
 from ..sim.physics import push
 from .scenes import (
@@ -171,32 +171,35 @@ def risk_data(spec: RiskSpec, workers: int = 1,
 
 
 def held_out_auc(x: np.ndarray, lost: np.ndarray, groups: np.ndarray, l2: float = 1.0,
-                 hidden: int = 0) -> float:
+                 hidden: int = 0, features: tuple[str, ...] = FEATURES) -> float:
     """AUC of models fitted without each group, scored on that group (pooled); ``hidden``
-    units as :func:`~laxray.policy.risk.fit_risk` takes them."""
+    units and ``features`` as :func:`~laxray.policy.risk.fit_risk` takes them."""
     score = np.zeros(len(lost))
     for g in np.unique(groups):
         out = groups == g
         if not (~out).any() or lost[~out].min() == lost[~out].max():
             return float("nan")
-        score[out] = fit_risk(x[~out], lost[~out], l2, hidden=hidden).predict(x[out])
+        score[out] = fit_risk(x[~out], lost[~out], l2, hidden=hidden,
+                              features=features).predict(x[out])
     return auc(lost, score)
 
 
 def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
                progress: Callable[[int], None] | None = None,
-               command: str | None = None, hidden: int = 0) -> RiskModel:
+               command: str | None = None, hidden: int = 0,
+               features: tuple[str, ...] = DEFAULT_FEATURES) -> RiskModel:
     """Label ``spec``'s scenes and fit the risk model on all of them (a logistic regression,
     or with ``hidden`` > 0 a network of that many hidden units: :func:`fit_risk`).
 
     The model's ``meta`` records the spec, the row counts (in all and per condition) and the
-    AUC of leave-one-seed-out fits (``nan`` with a single seed).
+    AUC of leave-one-seed-out fits (``nan`` with a single seed). ``features``: the columns of
+    :data:`~laxray.policy.risk.FEATURES` fitted on (default those of the shipped models).
     """
     x, lost, seeds, conds = risk_data(spec, workers, progress)
     if len(lost) == 0 or lost.min() == lost.max():
         raise ValueError(f"the {len(lost)} pushes labelled are all "
                          f"{'' if lost.all() else 'not '}{spec.label}: use more scenes")
-    held = (held_out_auc(x, lost, seeds, l2, hidden) if len(np.unique(seeds)) > 1
+    held = (held_out_auc(x, lost, seeds, l2, hidden, features) if len(np.unique(seeds)) > 1
             else float("nan"))
     meta = {"spec": {k: (list(v) if isinstance(v, tuple) else v)
                      for k, v in spec.__dict__.items()},
@@ -208,4 +211,4 @@ def train_risk(spec: RiskSpec, workers: int = 1, l2: float = 1.0,
                              for k in spec.conditions}}
     if command is not None:
         meta["command"] = command
-    return fit_risk(x, lost, l2, meta=meta, hidden=hidden)
+    return fit_risk(x, lost, l2, meta=meta, hidden=hidden, features=features)

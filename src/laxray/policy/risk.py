@@ -26,8 +26,8 @@ import numpy as np
 
 from ..observation import Observation
 from ..perception.occupancy import PoseTable
-from .actions import Action, BodyView
-from .model_files import check_features, read_json, write_json
+from .actions import Action, BodyView, seen_points
+from .model_files import read_json, write_json
 from .sweeps import _collisions, guessed_sweep, push_sweep
 
 #: What :func:`push_features` computes for each push, in column order.
@@ -48,7 +48,15 @@ FEATURES = (
     "y_front",     # depth of the pushed body's nearest seen point, m
     "width",       # its seen width, m
     "bodies",      # visible bodies
+    "lanes",       # ways in of unmoved bodies' blades, open now, that the moved bodies block
+    "lanes_wall",  # the same when the moved row ends within WALL_ROW of its wall (else 0)
 )
+#: The columns ``laxray train-risk`` fits on unless told otherwise, and the shipped models':
+#: every feature but ``lanes`` and ``lanes_wall`` (options under trial: docs/risk.md).
+DEFAULT_FEATURES = tuple(f for f in FEATURES if not f.startswith("lanes"))
+#: A moved row this close to the wall it went towards (metres) cannot be pushed on to clear
+#: the ways in it blocks (``lanes_wall``): a blade's width and its clearances.
+WALL_ROW = 0.03
 
 
 def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
@@ -85,6 +93,7 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
     """
     by = {v.label: v for v in views}
     hw = obs.shelf.width / 2
+    lanes = _open_lanes(obs, views)
     hx, hy = obs.target_size[0] / 2, obs.target_size[1] / 2
     best_v = max(r[0] for r in ranked)
     best_r = max(r[1] for r in ranked)
@@ -108,11 +117,72 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
                 for m, d in a.planned_moves if m in by]
         body = by[a.label]
         shallow = float(a.start[1] - body.y_front < 0.35 * max(body.width, 0.02))
-        rows.append([v, r, soft, best_v - v, best_r - r, hit_seen, hit_guess,
-                     min(gaps) if gaps else hw, a.distance, len(a.group), shallow,
-                     math.log1p(len(poses)), visible_now, body.y_front, body.width,
-                     len(views)])
+        gap = min(gaps) if gaps else hw
+        closed = _lanes_blocked(lanes, a, by)
+        rows.append([v, r, soft, best_v - v, best_r - r, hit_seen, hit_guess, gap, a.distance,
+                     len(a.group), shallow, math.log1p(len(poses)), visible_now, body.y_front,
+                     body.width, len(views), closed, closed if gap < WALL_ROW else 0.0])
     return np.asarray(rows, dtype=float).reshape(len(rows), len(FEATURES))
+
+
+#: Blade half-thickness plus clearance, and blade depth (of the body's seen width), of the
+#: ways in that ``lanes`` counts: a generic push, :func:`~laxray.policy.actions.candidates`'.
+_LANE_HALF = 0.01 / 2 + 0.005
+_LANE_INSERTION = 0.5
+
+
+def feature_columns(names: tuple[str, ...] | list[str]) -> np.ndarray:
+    """The column of each of ``names`` in :data:`FEATURES`.
+
+    Raises
+    ------
+    ValueError
+        For a name this version does not know, or names not distinct and in
+        :data:`FEATURES`' order.
+    """
+    unknown = [n for n in names if n not in FEATURES]
+    if unknown:
+        raise ValueError(f"unknown risk features {unknown} (this version knows "
+                         f"{list(FEATURES)})")
+    cols = [FEATURES.index(n) for n in names]
+    if not names or cols != sorted(set(cols)):
+        raise ValueError(f"risk features must be distinct, in this order: {list(FEATURES)}; "
+                         f"got {list(names)}")
+    return np.asarray(cols, dtype=int)
+
+
+def _open_lanes(obs: Observation, views: list[BodyView]) -> list[tuple[int, float, float]]:
+    """``(label, x, tip depth)`` of each visible body's blade way in, on either side, that no
+    seen point of another body (or of the target) blocks now."""
+    if not views:
+        return []
+    pts, owner = seen_points(obs, views)
+    hw = obs.shelf.width / 2
+    out = []
+    for v in views:
+        tip = v.y_front + _LANE_INSERTION * max(v.width, 0.02)
+        others = owner != v.label
+        for xs in (v.x_min - _LANE_HALF, v.x_max + _LANE_HALF):
+            if not -hw + _LANE_HALF <= xs <= hw - _LANE_HALF:
+                continue
+            if not np.any(others & (np.abs(pts[:, 0] - xs) < _LANE_HALF) & (pts[:, 1] < tip)):
+                out.append((v.label, float(xs), float(tip)))
+    return out
+
+
+def _lanes_blocked(lanes: list[tuple[int, float, float]], a: Action,
+                   by: dict[int, BodyView]) -> float:
+    """How many of ``lanes`` (of bodies the push does not move) the bodies it moves block
+    where it plans to leave them: a push that parks a row in front of deeper bodies closes
+    the ways in to them."""
+    moved = [(by[m].points, d) for m, d in a.planned_moves if m in by]
+    if not moved or not lanes:
+        return 0.0
+    labels = {m for m, _ in a.planned_moves}
+    x = np.concatenate([p[:, 0] + d for p, d in moved])
+    y = np.concatenate([p[:, 1] for p, _ in moved])
+    return float(sum(1 for lab, xs, tip in lanes if lab not in labels
+                     and np.any((np.abs(x - xs) < _LANE_HALF) & (y < tip))))
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,7 +198,8 @@ class RiskModel:
         Weight of each standardised feature (of each hidden unit, with ``hidden``).
     intercept : float
     features : tuple of str
-        Column names (must be :data:`FEATURES` to be used by the policy).
+        The columns of :data:`FEATURES` it reads, in that order (a subset: a model fitted
+        before a feature was added reads the columns it knows).
     meta : dict
         How it was made (the training command, data sizes, held-out AUC).
     hidden : numpy.ndarray, optional
@@ -145,6 +216,8 @@ class RiskModel:
     hidden: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "features", tuple(self.features))
+        object.__setattr__(self, "_columns", feature_columns(self.features))
         n = len(self.features)
         if self.hidden is not None:
             h = np.asarray(self.hidden, dtype=float)
@@ -166,8 +239,12 @@ class RiskModel:
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """The modelled chance for each row's push: that it loses the search (the risk model), or
-        that it shows the target (a ``--label shown`` model)."""
-        z = (np.asarray(x, float) - self.mean) / self.scale
+        that it shows the target (a ``--label shown`` model). ``x``: rows of every one of
+        :data:`FEATURES`, as :func:`push_features` computes them."""
+        x = np.asarray(x, float)
+        if x.shape[-1] != len(FEATURES):
+            raise ValueError(f"need rows of the {len(FEATURES)} features, got shape {x.shape}")
+        z = (x[..., self._columns] - self.mean) / self.scale
         if self.hidden is not None:
             z = np.tanh(z @ self.hidden[:, :-1].T + self.hidden[:, -1])
         z = self.intercept + z @ self.coef
@@ -202,9 +279,10 @@ class RiskModel:
         """Read a model written by :meth:`save` (default: the shipped one)."""
         if path is None:
             return shipped_risk_model()
-        model = cls.from_dict(read_json(path, "risk model"))
-        check_features(model.features, FEATURES, "risk model", path)
-        return model
+        try:
+            return cls.from_dict(read_json(path, "risk model"))
+        except ValueError as exc:
+            raise ValueError(f"risk model {path}: {exc}") from None
 
 
 #: The shipped model (made by ``laxray train-risk`` with its defaults).
@@ -235,7 +313,8 @@ def _shipped(learned_poses: bool) -> RiskModel:
 
 
 def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int | None = None,
-             meta: dict[str, Any] | None = None, hidden: int = 0, seed: int = 0) -> RiskModel:
+             meta: dict[str, Any] | None = None, hidden: int = 0, seed: int = 0,
+             features: tuple[str, ...] = FEATURES) -> RiskModel:
     """Fit a :class:`RiskModel` on the L2-penalised log-likelihood.
 
     Parameters
@@ -256,6 +335,8 @@ def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int |
         Hidden ``tanh`` units (0: a logistic regression, fitted by Newton's method).
     seed : int
         Seed of the network's initial weights (the fit is otherwise deterministic).
+    features : tuple of str
+        The columns fitted on (:func:`feature_columns`; default all of :data:`FEATURES`).
     """
     x = np.asarray(x, float)
     y = np.asarray(lost, float).ravel()
@@ -266,11 +347,14 @@ def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int |
         raise ValueError("need both lost and not-lost pushes to fit a risk model")
     if hidden < 0:
         raise ValueError(f"hidden units must be >= 0, got {hidden}")
+    features = tuple(features)
+    x = x[:, feature_columns(features)]
     mean, scale = x.mean(0), x.std(0)
     scale = np.where(scale > 1e-9, scale, 1.0)
     if hidden:
         return _fit_network((x - mean) / scale, y, mean, scale, l2, hidden, seed,
-                            300 if iterations is None else iterations, dict(meta or {}))
+                            300 if iterations is None else iterations, dict(meta or {}),
+                            features)
     z = np.c_[np.ones(len(x)), (x - mean) / scale]
     w = np.zeros(z.shape[1])
     ridge = l2 * np.diag(np.r_[0.0, np.ones(len(w) - 1)])
@@ -282,11 +366,12 @@ def fit_risk(x: np.ndarray, lost: np.ndarray, l2: float = 1.0, iterations: int |
         w -= step
         if np.abs(step).max() < 1e-10:
             break
-    return RiskModel(mean, scale, w[1:], float(w[0]), FEATURES, dict(meta or {}))
+    return RiskModel(mean, scale, w[1:], float(w[0]), features, dict(meta or {}))
 
 
 def _fit_network(z: np.ndarray, y: np.ndarray, mean: np.ndarray, scale: np.ndarray, l2: float,
-                 units: int, seed: int, iterations: int, meta: dict[str, Any]) -> RiskModel:
+                 units: int, seed: int, iterations: int, meta: dict[str, Any],
+                 features: tuple[str, ...] = FEATURES) -> RiskModel:
     """One hidden ``tanh`` layer on standardised rows ``z``, by L-BFGS (scipy)."""
     from scipy.optimize import minimize
 
@@ -315,7 +400,7 @@ def _fit_network(z: np.ndarray, y: np.ndarray, mean: np.ndarray, scale: np.ndarr
 
     res = minimize(loss, w0, jac=True, method="L-BFGS-B", options={"maxiter": iterations})
     w = res.x
-    return RiskModel(mean, scale, w[cut:-1], float(w[-1]), FEATURES, meta,
+    return RiskModel(mean, scale, w[cut:-1], float(w[-1]), features, meta,
                      w[:cut].reshape(units, n + 1))
 
 
