@@ -75,8 +75,9 @@ def test_every_condition_builds_its_scenes(name: str) -> None:
 def test_the_conditions_are_the_issues() -> None:
     assert list(CONDITIONS) == ["paper", "aspect-1:2", "aspect-2:1", "aspect-3:1",
                                 "aspect-4:1", "held-out-shapes", "camera-jitter", "primesense",
-                                "mujoco", "hard"]
-    assert "mujoco" not in SUITE_CONDITIONS and len(SUITE_CONDITIONS) == len(CONDITIONS) - 1
+                                "mujoco", "hard", "deep-boxes"]
+    assert list(SUITE_CONDITIONS) == [n for n in CONDITIONS if n not in ("mujoco", "deep-boxes")]
+    assert get_condition("deep-boxes").training
     assert get_condition("primesense").noise == "primesense"
     assert get_condition("mujoco").world == "mujoco:friction=0.3"
     hard = get_condition("hard")

@@ -144,8 +144,25 @@ def test_held_out_occluders_differ_from_the_paper():
     assert again.to_dict() == generate_scene(6, 4, occluders=HELD_OUT_OCCLUDERS).to_dict()
 
 
+def test_deep_occluders_are_the_papers_with_oblong_boxes():
+    from laxray.render import visible_fraction
+    from laxray.sim import OCCLUDER_SETS
+
+    ratios = []
+    for seed in range(8):
+        deep = generate_scene(6, seed, occluders=OCCLUDER_SETS["deep"])
+        paper = generate_scene(6, seed)
+        assert visible_fraction(deep) == 0.0
+        assert {o.kind for o in deep.occluders} <= {"box", "cylinder"}
+        ratios += [o.size[1] / o.size[0] for o in deep.occluders if o.kind == "box"]
+        assert all(o.size[0] == o.size[1] for o in paper.occluders if o.kind == "box")
+    assert min(ratios) >= 0.4 - 1e-9 and max(ratios) <= 2.5 + 1e-9
+    assert min(ratios) < 0.8 and max(ratios) > 1.5
+
+
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"cuboid_side": (0.1, 0.05)}, "cuboid_side"),
+    ({"cuboid_depth": (0.0, 2.0)}, "cuboid_depth"),
     ({"prism_vertices": (2, 5)}, "prism_vertices"),
     ({"prism_fraction": 1.5}, "prism_fraction"),
 ])

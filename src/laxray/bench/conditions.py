@@ -37,7 +37,7 @@ class Condition:
         Width:height ratio of the box target (:func:`laxray.sim.generate.target_size_from_aspect`,
         same volume as the paper's cube); None for the paper's 0.07 m cube.
     occluder_set : str
-        Name in :data:`laxray.sim.generate.OCCLUDER_SETS`: ``paper`` or ``held-out``.
+        Name in :data:`laxray.sim.generate.OCCLUDER_SETS`: ``paper``, ``held-out`` or ``deep``.
     camera_jitter : bool
         A random camera pose around the default per scene (``Camera.jittered``).
     noise : str
@@ -45,6 +45,9 @@ class Condition:
         ``"primesense"`` (perception from the noisy frame).
     world : str
         :func:`laxray.sim.world.world_spec` of the world: ``""`` for FOSS.
+    training : bool
+        Scenes for fitting the learned models on, not a test: left out of ``laxray suite``'s
+        default conditions.
     """
 
     name: str
@@ -54,6 +57,7 @@ class Condition:
     camera_jitter: bool = False
     noise: str = ""
     world: str = ""
+    training: bool = False
 
     @property
     def key(self) -> str:
@@ -105,9 +109,12 @@ CONDITIONS: dict[str, Condition] = {c.name: c for c in (
               world=_MUJOCO_WORLD),
     Condition("hard", "held-out shapes + camera jitter + PrimeSense noise",
               occluder_set="held-out", camera_jitter=True, noise="primesense"),
+    Condition("deep-boxes", "for training: the paper's bodies, boxes up to 2.5 times as deep "
+              "as wide", occluder_set="deep", training=True),
 )}
-#: What ``laxray suite`` runs by default: every condition but ``mujoco`` (its own time).
-SUITE_CONDITIONS = tuple(n for n in CONDITIONS if n != "mujoco")
+#: What ``laxray suite`` runs by default: every condition but ``mujoco`` (its own time) and
+#: those for training.
+SUITE_CONDITIONS = tuple(n for n, c in CONDITIONS.items() if n != "mujoco" and not c.training)
 
 
 def get_condition(name: str) -> Condition:

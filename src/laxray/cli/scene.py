@@ -298,9 +298,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target-aspect", type=_aspect, default=None, metavar="W:H",
                    help="target box of width:height W:H, 0.07 m deep, with the volume of the "
                         "paper's cube (the learned model's targets: 1:2, 1:1, 2:1, 3:1, 4:1)")
-    p.add_argument("--occluder-set", choices=("paper", "held-out"), default="paper",
-                   help="occluder distribution: the paper's (default) or held-out (prisms, "
-                        "taller and wider bodies: for testing learned perception)")
+    p.add_argument("--occluder-set", choices=("paper", "held-out", "deep"), default="paper",
+                   help="occluder distribution: the paper's (default), held-out (prisms, "
+                        "taller and wider bodies: for testing learned perception) or deep "
+                        "(the paper's with boxes up to 2.5 times as deep as wide: for "
+                        "training)")
     p.add_argument("-o", "--output", required=True, metavar="SCENE.json",
                    help="scene file to write")
     p.set_defaults(func=_cmd_scene)

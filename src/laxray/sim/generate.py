@@ -69,14 +69,17 @@ class OccluderSpec:
     """The distribution occluders are drawn from.
 
     Each occluder is a cylinder with probability ``cylinder_fraction``, else a prism with
-    probability ``prism_fraction``, else a square-based cuboid. Ranges are ``(low, high)`` of a
+    probability ``prism_fraction``, else a cuboid (square-based unless ``cuboid_depth`` says
+    otherwise). Ranges are ``(low, high)`` of a
     uniform draw; a range with ``low == high`` is a constant (and draws nothing, so the paper's
     scenes stay the same for the same seed).
 
     Attributes
     ----------
     cuboid_side, cuboid_height : tuple of float
-        Square base side and height of cuboids, metres.
+        Base side and height of cuboids, metres.
+    cuboid_depth : tuple of float
+        A cuboid's other base side as a multiple of ``cuboid_side`` (``(1, 1)``: square).
     cylinder_radius, cylinder_height : tuple of float
         Radius and height of cylinders, metres.
     prism_radius, prism_height : tuple of float
@@ -89,6 +92,7 @@ class OccluderSpec:
 
     cuboid_side: tuple[float, float] = CUBOID_SIDE
     cuboid_height: tuple[float, float] = (CUBOID_HEIGHT, CUBOID_HEIGHT)
+    cuboid_depth: tuple[float, float] = (1.0, 1.0)
     cylinder_radius: tuple[float, float] = CYLINDER_RADIUS
     cylinder_height: tuple[float, float] = CYLINDER_HEIGHT
     prism_radius: tuple[float, float] = (0.03, 0.06)
@@ -98,8 +102,8 @@ class OccluderSpec:
     prism_fraction: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("cuboid_side", "cuboid_height", "cylinder_radius", "cylinder_height",
-                     "prism_radius", "prism_height"):
+        for name in ("cuboid_side", "cuboid_height", "cuboid_depth", "cylinder_radius",
+                     "cylinder_height", "prism_radius", "prism_height"):
             lo, hi = getattr(self, name)
             if not 0 < lo <= hi:
                 raise ValueError(f"{name} must be a range 0 < low <= high, got {(lo, hi)}")
@@ -118,8 +122,13 @@ PAPER_OCCLUDERS = OccluderSpec()
 HELD_OUT_OCCLUDERS = OccluderSpec(cuboid_side=(0.04, 0.12), cuboid_height=(0.12, 0.25),
                                   cylinder_radius=(0.03, 0.06), cylinder_height=(0.15, 0.30),
                                   cylinder_fraction=0.35, prism_fraction=0.5)
+#: For training the learned models on bodies that reach further back than they are wide: the
+#: paper's, with cuboids whose base sides differ by up to 2.5 times (none of the held-out
+#: set's prisms, heights or sizes, which stay a test).
+DEEP_OCCLUDERS = OccluderSpec(cuboid_depth=(0.4, 2.5))
 #: Named distributions (``laxray scene --occluder-set``).
-OCCLUDER_SETS = {"paper": PAPER_OCCLUDERS, "held-out": HELD_OUT_OCCLUDERS}
+OCCLUDER_SETS = {"paper": PAPER_OCCLUDERS, "held-out": HELD_OUT_OCCLUDERS,
+                 "deep": DEEP_OCCLUDERS}
 
 
 def _uniform(rng: np.random.Generator, lo_hi: tuple[float, float]) -> float:
@@ -143,7 +152,9 @@ def _random_occluder(rng: np.random.Generator, body_id: int, spec: OccluderSpec,
         return "prism", {"local": pts, "height": _uniform(rng, spec.prism_height)}
     s = rng.uniform(*spec.cuboid_side)
     yaw = rng.uniform(0.0, math.pi / 2)
-    return "box", {"size": (s, s), "yaw": yaw, "height": _uniform(rng, spec.cuboid_height)}
+    height = _uniform(rng, spec.cuboid_height)
+    return "box", {"size": (s, s * _uniform(rng, spec.cuboid_depth)), "yaw": yaw,
+                   "height": height}
 
 
 def _half_extent(kind: str, p: dict) -> tuple[float, float]:
