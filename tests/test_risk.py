@@ -396,3 +396,24 @@ def test_a_model_reads_the_features_it_was_fitted_on():
     assert np.array_equal(part.predict(x), part.predict(x2))
     with pytest.raises(ValueError, match="unknown risk features"):
         fit_risk(x, y, features=("value", "nonsense"))
+
+
+def test_the_lane_features_are_computed_only_for_a_model_that_reads_them():
+    from dataclasses import replace as dc_replace
+
+    from laxray.policy.risk import LANE_FEATURES
+
+    pol, obs, views, actions, table, poses, ranked = state()
+    cols = [FEATURES.index(f) for f in LANE_FEATURES]
+    rest = [i for i in range(N) if i not in cols]
+    full = push_features(obs, table, poses, views, ranked, 0.0, top=4)
+    bare = push_features(obs, table, poses, views, ranked, 0.0, top=4, lanes=False)
+    assert np.isnan(bare[:, cols]).all() and np.array_equal(bare[:, rest], full[:, rest])
+    # the shipped models read none of them; a model that does gets them computed
+    assert not shipped_risk_model().reads_lanes
+    assert np.isnan(Reveal().risk_features(obs, table, poses, views, ranked)[:, cols]).all()
+    reader = dc_replace(shipped_risk_model(), features=FEATURES, mean=np.zeros(N),
+                        scale=np.ones(N), coef=np.zeros(N))
+    assert reader.reads_lanes
+    x = Reveal(risk_model=reader).risk_features(obs, table, poses, views, ranked)
+    assert np.isfinite(x).all()

@@ -132,7 +132,8 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
         if not ranked:
             break
         if shown or _alive(scene, spec):
-            x = policy.risk_features(obs, table, poses, views, ranked, top=spec.top)
+            x = policy.risk_features(obs, table, poses, views, ranked, top=spec.top,
+                                     lanes=True)
             for row, (_, _, _, a) in zip(x, ranked, strict=False):
                 after, _ = push(scene, None, a.direction, a.distance, start=a.start)
                 rows.append(row)

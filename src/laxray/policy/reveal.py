@@ -861,9 +861,13 @@ class Reveal(Policy):
 
     def risk_features(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                       views: list[BodyView], ranked: list[tuple[float, float, float, Action]],
-                      top: int | None = None) -> np.ndarray:
+                      top: int | None = None, lanes: bool | None = None) -> np.ndarray:
         """:func:`~laxray.policy.risk.push_features` of the first ``top`` pushes of ``ranked``
-        (default ``risk_top``), with the surviving poses' visible share in ``obs``."""
+        (default ``risk_top``), with the surviving poses' visible share in ``obs``. ``lanes``:
+        compute the lane features (default: when a model in use reads them)."""
+        if lanes is None:
+            lanes = ((self.risk > 0 and self.risk_model.reads_lanes)
+                     or (self.shown > 0 and self.shown_model.reads_lanes))
         visible_now = 0.0
         w = (self._weights[poses] if self.weighted_risk and self._weights is not None
              else None)
@@ -875,7 +879,7 @@ class Reveal(Policy):
             visible_now = (float(shares.mean()) if w is None or w.sum() <= 0
                            else float(w @ shares) / float(w.sum()))
         return push_features(obs, table, poses, views, ranked, visible_now,
-                             top=self.risk_top if top is None else top, weights=w)
+                             top=self.risk_top if top is None else top, weights=w, lanes=lanes)
 
     def risk_order(self, obs: Observation, table: PoseTable, poses: np.ndarray,
                    actions: list[Action], views: list[BodyView],

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..observation import Observation
 from ..perception.occupancy import PoseTable
-from .actions import Action, BodyView, seen_points
+from .actions import Action, BladeSpec, BodyView, seen_points
 from .model_files import read_json, write_json
 from .sweeps import _collisions, guessed_sweep, push_sweep
 
@@ -51,9 +51,12 @@ FEATURES = (
     "lanes",       # ways in of unmoved bodies' blades, open now, that the moved bodies block
     "lanes_wall",  # the same when the moved row ends within WALL_ROW of its wall (else 0)
 )
+#: The features only a model fitted with ``laxray train-risk --lanes`` reads (options under
+#: trial: docs/risk.md); :func:`push_features` computes them only when asked.
+LANE_FEATURES = ("lanes", "lanes_wall")
 #: The columns ``laxray train-risk`` fits on unless told otherwise, and the shipped models':
-#: every feature but ``lanes`` and ``lanes_wall`` (options under trial: docs/risk.md).
-DEFAULT_FEATURES = tuple(f for f in FEATURES if not f.startswith("lanes"))
+#: every feature but :data:`LANE_FEATURES`.
+DEFAULT_FEATURES = tuple(f for f in FEATURES if f not in LANE_FEATURES)
 #: A moved row this close to the wall it went towards (metres) cannot be pushed on to clear
 #: the ways in it blocks (``lanes_wall``): a blade's width and its clearances.
 WALL_ROW = 0.03
@@ -62,7 +65,7 @@ WALL_ROW = 0.03
 def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
                   views: list[BodyView], ranked: list[tuple[float, float, float, Action]],
                   visible_now: float, top: int | None = None,
-                  weights: np.ndarray | None = None) -> np.ndarray:
+                  weights: np.ndarray | None = None, lanes: bool = True) -> np.ndarray:
     """The :data:`FEATURES` of each push of ``ranked``.
 
     Parameters
@@ -85,6 +88,9 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
     weights : numpy.ndarray, optional
         Weight of each surviving pose (aligned with ``poses``) in the ``hit_`` shares
         (default: the poses equally likely).
+    lanes : bool
+        Compute :data:`LANE_FEATURES` (False: those columns are NaN, for models that do not
+        read them).
 
     Returns
     -------
@@ -93,7 +99,7 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
     """
     by = {v.label: v for v in views}
     hw = obs.shelf.width / 2
-    lanes = _open_lanes(obs, views)
+    open_lanes = _open_lanes(obs, views) if lanes else []
     hx, hy = obs.target_size[0] / 2, obs.target_size[1] / 2
     best_v = max(r[0] for r in ranked)
     best_r = max(r[1] for r in ranked)
@@ -118,16 +124,19 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
         body = by[a.label]
         shallow = float(a.start[1] - body.y_front < 0.35 * max(body.width, 0.02))
         gap = min(gaps) if gaps else hw
-        closed = _lanes_blocked(lanes, a, by)
+        closed = walled = math.nan
+        if lanes:
+            closed = _lanes_blocked(open_lanes, a, by)
+            walled = closed if gap < WALL_ROW else 0.0
         rows.append([v, r, soft, best_v - v, best_r - r, hit_seen, hit_guess, gap, a.distance,
                      len(a.group), shallow, math.log1p(len(poses)), visible_now, body.y_front,
-                     body.width, len(views), closed, closed if gap < WALL_ROW else 0.0])
+                     body.width, len(views), closed, walled])
     return np.asarray(rows, dtype=float).reshape(len(rows), len(FEATURES))
 
 
 #: Blade half-thickness plus clearance, and blade depth (of the body's seen width), of the
 #: ways in that ``lanes`` counts: a generic push, :func:`~laxray.policy.actions.candidates`'.
-_LANE_HALF = 0.01 / 2 + 0.005
+_LANE_HALF = BladeSpec().thickness / 2 + 0.005
 _LANE_INSERTION = 0.5
 
 
@@ -236,6 +245,11 @@ class RiskModel:
             raise ValueError("risk model scales must be positive")
         if not math.isfinite(self.intercept):
             raise ValueError("risk model intercept must be finite")
+
+    @property
+    def reads_lanes(self) -> bool:
+        """Whether it reads one of :data:`LANE_FEATURES` (so they must be computed)."""
+        return any(f in LANE_FEATURES for f in self.features)
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         """The modelled chance for each row's push: that it loses the search (the risk model), or
