@@ -237,6 +237,24 @@ def test_label_scene_searches_the_conditions_scene():
     assert x.shape != y.shape or not np.array_equal(x, y)  # another target: another search
 
 
+def test_label_scene_searches_with_the_specs_pushes(monkeypatch):
+    import laxray.learn.risk as learn_risk
+
+    made = []
+
+    class Recording(Reveal):
+        def __init__(self, **kwargs):
+            made.append(kwargs)
+            super().__init__(**kwargs)
+
+    monkeypatch.setattr(learn_risk, "Reveal", Recording)
+    for sweep in (False, True):
+        label_scene(("paper", 100, 4, 0), RiskSpec(seeds=(100,), counts=(4,), scenes=1,
+                                                    top=2, sweep=sweep))
+    assert [k["sweep"] for k in made] == [False, True]
+    assert all(k["risk"] == 0.0 for k in made)  # labels come from the value's ranking
+
+
 def test_spec_refuses_bad_values():
     with pytest.raises(ValueError, match="scenes must be at least 1"):
         RiskSpec(scenes=0)

@@ -51,6 +51,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--solid", action="store_true",
                    help="search with the poses over seen body points ruled out: a model for "
                         "Reveal(solid=True)")
+    p.add_argument("--sweep", action="store_true",
+                   help="search with the pushes all the way offered too (a row packed against "
+                        "its wall), so that they are labelled: a model for Reveal(sweep=True)")
     p.add_argument("--label", choices=LABELS, default=d.label,
                    help="what a tried push is labelled: lost (the risk model, as shipped in "
                         "risk.json) or shown (the push reveals the target: a model for "
@@ -79,7 +82,8 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
     try:
         spec = RiskSpec(tuple(args.seeds), tuple(args.counts), args.scenes, args.top,
                         args.depth, conditions=tuple(args.conditions),
-                        learned_poses=args.learned_poses, solid=args.solid, label=args.label)
+                        learned_poses=args.learned_poses, solid=args.solid, sweep=args.sweep,
+                        label=args.label)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     model = run_training(
@@ -95,7 +99,7 @@ def cmd_train_risk(args: argparse.Namespace) -> int:
           f"{len(spec.jobs())} scenes; held-out AUC "
           f"{'n/a (one seed)' if held is None else f'{held:.3f}'}")
     poses = ("learned_poses=True, " if args.learned_poses else "") + \
-        ("solid=True, " if args.solid else "")
+        ("solid=True, " if args.solid else "") + ("sweep=True, " if args.sweep else "")
     arg = "shown_model" if args.label == "shown" else "risk_model"
     print(f"use it: Reveal({poses}{arg}={str(out)!r}) (laxray.policy.reveal)")
     return 0

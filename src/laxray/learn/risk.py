@@ -72,6 +72,10 @@ class RiskSpec:
     solid : bool
         Search with the poses over seen body points ruled out (``Reveal(solid=True)``), so
         that the risk features' pose shares are those such a policy computes.
+    sweep : bool
+        Search with the pushes all the way offered too (``Reveal(sweep=True)``: a row pushed
+        until it is packed against its wall), so that such pushes are labelled as well, for
+        a model a policy offering them uses.
     label : str
         What a tried push is labelled: ``"lost"`` (the oracle then finds no way: the risk
         model) or ``"shown"`` (the push itself leaves the target at least ``success``
@@ -90,6 +94,7 @@ class RiskSpec:
     conditions: tuple[str, ...] = (PAPER,)
     learned_poses: bool = False
     solid: bool = False
+    sweep: bool = False
     label: str = "lost"
 
     def __post_init__(self) -> None:
@@ -118,7 +123,8 @@ def label_scene(job: tuple[str, int, int, int], spec: RiskSpec,
     condition, seed, count, index = job
     scene = get_condition(condition).scene(count, scene_seed(seed, count, index))
     # weighted risk with learned poses
-    policy = Reveal(risk=0.0, learned_poses=spec.learned_poses, solid=spec.solid)
+    policy = Reveal(risk=0.0, learned_poses=spec.learned_poses, solid=spec.solid,
+                    sweep=spec.sweep)
     policy.reset(ExactPerception())
     rows, labels = [], []
     shown = spec.label == "shown"
