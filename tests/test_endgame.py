@@ -14,6 +14,7 @@ from laxray.policy import make_policy
 from laxray.policy.actions import body_views, predict
 from laxray.policy.endgame import Endgame, _key
 from laxray.policy.reveal import Reveal
+from laxray.policy.risk import shipped_risk_model
 from laxray.search import search
 
 
@@ -29,6 +30,36 @@ def test_registry_and_arguments():
 def test_without_an_endgame_it_is_reveal():
     scene = generate_scene(6, 5)
     assert search(scene, Endgame(poses=0)).actions == search(scene, Reveal(solid=True)).actions
+    plain = Reveal(solid=True, sweep=True, risk_model=shipped_risk_model(sweep=True))
+    assert (search(scene, Endgame(poses=0, sweep=True)).actions
+            == search(scene, plain).actions)
+
+
+def test_with_sweep_endgame_offers_rows_pushed_all_the_way_and_ranks_them_with_their_model():
+    assert Endgame(sweep=True).risk_model is shipped_risk_model(sweep=True)
+    assert not Endgame().sweep and Endgame().risk_model is shipped_risk_model()
+    given = shipped_risk_model()
+    assert Endgame(sweep=True, risk_model=given).risk_model is given
+    post = make_policy("posterior")
+    assert not post.sweep and post.risk_model is shipped_risk_model(learned_poses=True)
+    made = shipped_risk_model(sweep=True).meta
+    assert made["spec"]["sweep"] and made["command"].startswith("laxray train-risk --sweep")
+    with pytest.raises(ValueError, match="learned poses with sweep"):
+        shipped_risk_model(learned_poses=True, sweep=True)
+    # two cubes side by side, a target behind: the row pushed to the right wall is offered
+    s = make_scene([box(1, -0.05, 0.2, sx=0.07, sy=0.07), box(2, 0.05, 0.2, sx=0.07, sy=0.07),
+                    box(3, 0.0, 0.4, sx=0.07, sy=0.07, h=0.07)], target_id=3)
+    obs = render(s).without_truth()
+    keys = {}
+    for sweep in (False, True):
+        pol = Endgame(sweep=sweep)
+        pol.reset(ExactPerception())
+        keys[sweep] = {_key(a): a for a in pol.feasible(obs)[1]}
+    new = [a for k, a in keys[True].items() if k not in keys[False]]
+    rows = [a for a in new if a.label == 1 and a.direction == "right" and a.group == (2,)]
+    assert rows
+    hw = s.shelf.width / 2
+    assert all(0.0 < hw - (0.05 + 0.035 + a.shifts[-1]) < 0.03 for a in rows)
 
 
 def test_with_stall_the_endgame_is_played_after_pushes_that_ruled_out_nothing():

@@ -51,6 +51,7 @@ from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
 from .hypotheses import StepSeeded, decision_scenes, fitted_poses, model_blade
 from .reveal import Reveal, _moved
+from .risk import RiskModel, shipped_risk_model
 
 
 class Endgame(StepSeeded, Reveal):
@@ -146,6 +147,14 @@ class Endgame(StepSeeded, Reveal):
         default since 2026-12-21, off in :class:`~laxray.policy.reveal.Reveal`): 0.03 to 0.16
         pushes fewer on the design scenes of nine conditions, with as many found (3,414 of
         3,600 against 3,416; docs/endgame.md).
+    sweep : bool
+        Also offer each row pushed all the way, until it is packed against its wall with a
+        blade's width left (REVEAL's ``sweep``), and, unless another ``risk_model`` is given,
+        rank with the risk model fitted on the searches that offer them
+        (:data:`~laxray.policy.risk.SHIPPED_RISK_SWEEP`). The oracle's one push is often such
+        a row bulldozed aside; tried on 2026-12-22 (3), it took 0.15 to 0.42 pushes fewer but
+        found fewer targets on Table I's scenes, so it is off by default (docs/endgame.md,
+        "Tried on 2026-12-22 (3): pushes all the way").
     **kwargs
         :class:`~laxray.policy.reveal.Reveal`'s other parameters.
 
@@ -173,8 +182,8 @@ class Endgame(StepSeeded, Reveal):
                  stall: int = 0,
                  seed: int = 0,
                  blade: BladeSpec | None = None, solid: bool = True, spare: bool = True,
-                 **kwargs) -> None:
-        super().__init__(solid=solid, **kwargs)
+                 sweep: bool = False, **kwargs) -> None:
+        super().__init__(solid=solid, sweep=sweep, **kwargs)
         if poses < 0:
             raise ValueError(f"poses must be >= 0, got {poses}")
         if samples < 1 or top < 1:
@@ -226,6 +235,15 @@ class Endgame(StepSeeded, Reveal):
         self.spare = bool(spare)
         self._blade = model_blade(blade)
         self.name = "endgame"
+
+    @property
+    def risk_model(self) -> RiskModel:
+        """The learned risk model: with ``sweep`` and equal pose weights, the one fitted on
+        the searches that offer the pushes all the way, unless another was given."""
+        if self._risk_model is None and self.sweep and not (self.learned_poses
+                                                            and self.weighted_risk):
+            self._risk_model = shipped_risk_model(sweep=True)
+        return super().risk_model
 
     def _tracks_fruit(self) -> bool:
         return self.stall > 0 or super()._tracks_fruit()

@@ -306,12 +306,20 @@ SHIPPED_RISK_POSES = Path(__file__).with_name("weights") / "risk-poses.json"
 #: The shipped chance that a push reveals the target, for ``Reveal(shown=...)``
 #: (``laxray train-risk --label shown --solid``).
 SHIPPED_SHOWN = Path(__file__).with_name("weights") / "shown.json"
+#: The shipped model for a policy that also offers the pushes all the way (``sweep``, as
+#: ``endgame`` does; ``laxray train-risk --sweep``).
+SHIPPED_RISK_SWEEP = Path(__file__).with_name("weights") / "risk-sweep.json"
 
 
-def shipped_risk_model(learned_poses: bool = False) -> RiskModel:
+def shipped_risk_model(learned_poses: bool = False, sweep: bool = False) -> RiskModel:
     """The model shipped with the package: fitted on ``reveal``'s searches with equal pose
-    weights, or (``learned_poses``) with the learned ones and the features weighted by them."""
-    return _shipped(bool(learned_poses))
+    weights, or (``learned_poses``) with the learned ones and the features weighted by them,
+    or (``sweep``, equal weights only) on the searches of ``Reveal(sweep=True)``, whose pushes
+    all the way are labelled too."""
+    if learned_poses and sweep:
+        raise ValueError("no shipped risk model for learned poses with sweep: train one with "
+                         "laxray train-risk --learned-poses --sweep")
+    return _shipped(bool(learned_poses), bool(sweep))
 
 
 @lru_cache(maxsize=1)
@@ -321,8 +329,10 @@ def shipped_shown_model() -> RiskModel:
     return RiskModel.load(SHIPPED_SHOWN)
 
 
-@lru_cache(maxsize=2)
-def _shipped(learned_poses: bool) -> RiskModel:
+@lru_cache(maxsize=3)
+def _shipped(learned_poses: bool, sweep: bool = False) -> RiskModel:
+    if sweep:
+        return RiskModel.load(SHIPPED_RISK_SWEEP)
     return RiskModel.load(SHIPPED_RISK_POSES if learned_poses else SHIPPED_RISK)
 
 
