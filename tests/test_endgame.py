@@ -40,6 +40,9 @@ def test_with_sweep_endgame_offers_rows_pushed_all_the_way_and_ranks_them_with_t
     assert not Endgame().sweep and Endgame().risk_model is shipped_risk_model()
     given = shipped_risk_model()
     assert Endgame(sweep=True, risk_model=given).risk_model is given
+    named = make_policy("endgame-sweep")
+    assert named.name == "endgame-sweep" and named.sweep
+    assert named.risk_model is shipped_risk_model(sweep=True)
     post = make_policy("posterior")
     assert not post.sweep and post.risk_model is shipped_risk_model(learned_poses=True)
     made = shipped_risk_model(sweep=True).meta

@@ -190,7 +190,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--policy", type=policy_arg, default="default", metavar="NAME",
                    help="default (the best policy here: endgame, docs/endgame.md), reveal or "
                         "reveal-N (its lookahead N >= 1), foresight (docs/foresight.md), "
-                        "posterior (endgame with learned pose weights, docs/posterior.md), or the "
+                        "posterior (endgame with learned pose weights, docs/posterior.md), "
+                        "endgame-sweep (endgame with rows pushed all the way, "
+                        "docs/endgame.md), or the "
                         "paper's uniform, dar, der-N for any N >= 1 "
                         "(der-1, der-2, der-3, ...; the lookahead's cost grows quickly with N)")
     add_perception_options(p)
@@ -220,7 +222,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                     "push. The scene file is not changed.")
     p.add_argument("scene", metavar="SCENE.json", help="scene file to search")
     p.add_argument("--policy", type=policy_arg, default="default", metavar="NAME",
-                   help="default (endgame), reveal, reveal-N, foresight, posterior, or the "
+                   help="default (endgame), reveal, reveal-N, foresight, posterior, "
+                        "endgame-sweep, or the "
                         "paper's "
                         "uniform, dar, der-N (as in laxray search)")
     add_perception_options(p)

@@ -455,6 +455,15 @@ def _endgame(**kwargs) -> Policy:
     return Endgame(**kwargs)
 
 
+@register("endgame-sweep")
+def _endgame_sweep(**kwargs) -> Policy:
+    # the rows pushed all the way too, with their risk model (docs/endgame.md, "Tried on
+    # 2026-12-22 (3)"): fewer pushes, fewer targets on Table I's scenes; not the default
+    pol = Endgame(**{"sweep": True, **kwargs})
+    pol.name = "endgame-sweep"
+    return pol
+
+
 @register("posterior")
 def _posterior(**kwargs) -> Policy:
     # measured (docs/posterior.md) as endgame was before its default took ``solid``,
