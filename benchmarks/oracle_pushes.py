@@ -1,10 +1,10 @@
 """What the oracle's pushes do that a policy's do not: how many bodies its first push moves.
 
 On the design scenes the oracle often finds the target in one push where the default policy
-needs two or more (docs/endgame.md, "Pushes all the way"). This script searches each scene
-(root seeds ``--seeds``, ``--counts`` occluders, ``--scenes`` each, condition
-``--condition``; FOSS, exact perception for the policy) with the oracle and with the policy
-``--policy`` (a JSON object of its keyword arguments with a ``"policy"`` key, as
+needs two or more (docs/endgame.md, "Tried on 2026-12-22 (3): pushes all the way"). This
+script searches each scene (root seeds ``--seeds``, ``--counts`` occluders, ``--scenes`` each,
+a noiseless condition ``--condition``; FOSS, exact perception for the policy) with the oracle
+and with the policy ``--policy`` (a JSON object of its keyword arguments with a ``"policy"`` key, as
 ``reveal_variants.py`` takes them), and prints:
 
 * each one's targets found and mean pushes over the searches both find;
@@ -59,8 +59,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--policy", default='{"policy": "endgame"}',
                     help="JSON keyword arguments of the policy (default the default policy)")
     args = ap.parse_args(argv)
-    design_header(ap, args)
-    kwargs = json.loads(args.policy)
+    design_header(ap, args, noise=False)  # the searches here take no sensor model
+    try:
+        kwargs = json.loads(args.policy)
+    except json.JSONDecodeError as exc:
+        ap.error(f"--policy is not a JSON object: {exc}")
     jobs = [(args.condition, kwargs, s, n, i) for s in args.seeds for n in args.counts
             for i in range(args.scenes)]
     if args.workers > 1:

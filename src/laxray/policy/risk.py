@@ -307,7 +307,7 @@ SHIPPED_RISK_POSES = Path(__file__).with_name("weights") / "risk-poses.json"
 #: (``laxray train-risk --label shown --solid``).
 SHIPPED_SHOWN = Path(__file__).with_name("weights") / "shown.json"
 #: The shipped model for a policy that also offers the pushes all the way (``sweep``, as
-#: ``endgame`` does; ``laxray train-risk --sweep``).
+#: ``endgame-sweep`` does; ``laxray train-risk --sweep``).
 SHIPPED_RISK_SWEEP = Path(__file__).with_name("weights") / "risk-sweep.json"
 
 
