@@ -13,9 +13,12 @@ from laxray.perception.belief import ExactPerception
 from laxray.policy import make_policy
 from laxray.policy.actions import body_views, predict
 from laxray.policy.endgame import Endgame, _key
+from laxray.policy.options import push_options
 from laxray.policy.reveal import Reveal
 from laxray.policy.risk import shipped_risk_model
+from laxray.render import visible_fraction
 from laxray.search import search
+from laxray.sim.physics import push
 
 
 def test_registry_and_arguments():
@@ -148,7 +151,8 @@ def test_endgame_reads_only_the_observation_and_never_covers_a_revealed_target(s
     a = pol.decide(obs, perc.update(obs))
     if a is not None:
         assert predict(obs, a).target_mask.sum() >= obs.target_mask.sum()
-        assert 1 <= len(pol.last_scores) <= 4
+        # the top 4 of REVEAL's order, and the further pushes (end_sweep, end_reach) beyond
+        assert 1 <= len(pol.last_scores) <= len(pol.last_offered)
         # NaN: a push that could no longer beat REVEAL's choice by the margin
         assert all(0.0 <= x <= 1.0 for x in pol.last_scores if x == x)
 
@@ -264,3 +268,56 @@ def test_with_end_retry_a_push_comes_again_only_with_a_shallower_blade(early):
 def test_end_retry_must_be_non_negative():
     with pytest.raises(ValueError, match="end_retry"):
         Endgame(end_retry=-0.01)
+
+
+def test_end_sweep_scores_the_rows_pushed_all_the_way_in_the_endgame_only():
+    # two cubes side by side, a target behind: the row pushed to the right wall
+    s = make_scene([box(1, -0.05, 0.2, sx=0.07, sy=0.07), box(2, 0.05, 0.2, sx=0.07, sy=0.07),
+                    box(3, 0.0, 0.4, sx=0.07, sy=0.07, h=0.07)], target_id=3)
+    obs = render(s).without_truth()
+    pol = Endgame(poses=10**6, end_sweep=True, samples=4)
+    pol.reset(ExactPerception())
+    views, actions = pol.feasible(obs)
+    assert not pol.sweep  # REVEAL's own set has no row pushed all the way
+    far = pol.sweeps(obs, views, actions)
+    plain = {_key(a) for a in actions + pol.end_options(obs, views, actions)}
+    assert far and not {_key(a) for a in far} & plain
+    assert any(a.label == 1 and a.direction == "right" and a.group == (2,) for a in far)
+    pol.choose(obs, None, actions, views)
+    offered = {_key(a) for a in pol.last_offered}
+    assert {_key(a) for a in far} <= offered
+    # every one of them is scored, beyond the top of REVEAL's order
+    assert len(pol.last_scores) >= min(pol.top, len(pol.last_offered))
+    off = Endgame(poses=0, end_sweep=True)  # outside the endgame: REVEAL's choice, its set
+    off.reset(ExactPerception())
+    off.choose(obs, None, actions, views)
+    assert {_key(a) for a in off.last_offered} <= {_key(a) for a in actions}
+    assert not {_key(a) for a in off.last_offered} & {_key(a) for a in far}
+
+
+def test_end_reach_offers_the_push_back_off_a_target_a_body_stands_against():
+    # a cylinder standing against a target turned deep behind it (as after a push the
+    # target stopped): its seen front face lies within the cylinder's guessed depth
+    s = make_scene([cyl(1, 0.078, 0.14, r=0.036),
+                    box(2, 0.062, 0.249, sx=0.14, sy=0.07, yaw=1.5, h=0.035)], target_id=2)
+    obs = render(s).without_truth()
+    assert 0 < obs.target_mask.sum()
+    views = body_views(obs)
+    with pytest.raises(ValueError, match="back"):
+        push_options(obs, views, back="deep")
+    guessed = push_options(obs, views)
+    seen = push_options(obs, views, back="seen")
+    assert not [a for a in guessed if a.direction == "left"]
+    lefts = [a for a in seen if a.direction == "left"]
+    assert lefts
+    # in FOSS the cylinder does go back that way, and shows more of the target
+    after, out = push(s, None, "left", lefts[0].distance, start=lefts[0].start)
+    assert out.stopped_by == "completed" and 1 in out.moved
+    assert visible_fraction(after) > visible_fraction(s)
+    pol = Endgame(end_reach=True)
+    pol.reset(ExactPerception())
+    views, actions = pol.feasible(obs)
+    extra = pol.end_options(obs, views, actions)
+    far = pol.reaching(obs, views, actions + extra)
+    assert [a for a in far if a.label == 1 and a.direction == "left"]
+    assert not {_key(a) for a in far} & {_key(a) for a in actions + extra}

@@ -30,6 +30,10 @@ there, and this policy changes both, only while at most ``poses`` poses survive:
   The push of highest mean score is taken when it beats REVEAL's own choice by ``margin`` or
   more; otherwise REVEAL's choice stands.
 
+In the endgame two further kinds of push are offered and all of them scored (``end_sweep``,
+``end_reach``): each row pushed all the way to its wall, and each push planned with the bodies
+only as deep as they are seen, whose unseen backs the imagined scenes then judge.
+
 With more poses alive the choice is REVEAL's. Unlike REVEAL's default, no target pose is kept
 over a point the camera sees on a body (``solid``, :mod:`laxray.policy.solid`). The scenes
 are drawn from a generator seeded per decision (``seed`` and the step), so seeded decisions
@@ -38,6 +42,8 @@ repeat exactly. The policy reads the observation only: FOSS serves as a model
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -155,6 +161,23 @@ class Endgame(StepSeeded, Reveal):
         a row bulldozed aside; tried on 2026-12-22 (3), it took 0.15 to 0.42 pushes fewer but
         found fewer targets on Table I's scenes, so it is off by default (docs/endgame.md,
         "Tried on 2026-12-22 (3): pushes all the way").
+    end_sweep : bool
+        In the endgame, also offer each row pushed all the way (REVEAL's ``sweep``: packed
+        against its wall with a blade's width left), and score every such push on the imagined
+        scenes, whatever its rank in REVEAL's order (none that would cover the visible target).
+        A push is planned only as far as the seen points allow, with each body guessed as deep
+        as it is wide; a body turned on the floor reaches back less than that at its sides,
+        and the push that slides it past the target may be one that goes on past what it
+        seemed to meet.
+    end_reach : bool
+        In the endgame, also offer every push planned with each body only as deep as the
+        camera sees it (:func:`~laxray.policy.options.push_options`' ``back="seen"``: a seen
+        point behind it does not stop it), and score every such push on the imagined scenes,
+        whose bodies reach back by the depth prior (none that would cover the visible target).
+        A body pushed into the hidden target stands against it, and the target's seen face
+        then lies within the body's guessed depth, so that no push takes the body back the
+        other way. (``end_sweep`` and ``end_reach`` are on by default since 2026-12-22 (4):
+        docs/endgame.md, "Further pushes in the endgame".)
     **kwargs
         :class:`~laxray.policy.reveal.Reveal`'s other parameters.
 
@@ -182,7 +205,8 @@ class Endgame(StepSeeded, Reveal):
                  stall: int = 0,
                  seed: int = 0,
                  blade: BladeSpec | None = None, solid: bool = True, spare: bool = True,
-                 sweep: bool = False, **kwargs) -> None:
+                 sweep: bool = False,
+                 end_sweep: bool = True, end_reach: bool = True, **kwargs) -> None:
         super().__init__(solid=solid, sweep=sweep, **kwargs)
         if poses < 0:
             raise ValueError(f"poses must be >= 0, got {poses}")
@@ -232,6 +256,8 @@ class Endgame(StepSeeded, Reveal):
             raise ValueError(f"stall must be >= 0, got {stall}")
         self.stall = int(stall)
         self.seed = int(seed)
+        self.end_sweep = bool(end_sweep)
+        self.end_reach = bool(end_reach)
         self.spare = bool(spare)
         self._blade = model_blade(blade)
         self.name = "endgame"
@@ -272,24 +298,56 @@ class Endgame(StepSeeded, Reveal):
         return views, actions
 
     def end_options(self, obs: Observation, views: list[BodyView],
-                    actions: list[Action]) -> list[Action]:
+                    actions: list[Action], back: str = "width") -> list[Action]:
         """The pushes offered in the endgame beyond ``actions``: each blade depth of
         ``end_insertions`` on its own, each with REVEAL's ``wall_margin`` and ``end_margin``;
-        none that repeats one of ``actions`` or is known to fail."""
-        have = {_key(a) for a in actions}
-        out = []
+        none that repeats one of ``actions`` or is known to fail. ``back``:
+        :func:`~laxray.policy.options.push_options`'."""
         # (wall margin, what is kept from the wall beyond it): REVEAL's, and up to the wall
         margins = [(self.wall_margin, None)] + (
             [] if self.end_margin is None else [(self.end_margin, self.end_wall_gap)])
-        for ins in [(x,) for x in self.end_insertions] or [self.insertions]:
-            for m, wc in margins:
-                for a in self.options(obs, views, insertions=ins, wall_margin=m,
-                                      min_distance=self.end_shortest, wall_clearance=wc):
-                    k = _key(a)
-                    if k not in have and not self._is_blocked(a, views):
-                        have.add(k)
-                        out.append(a)
+        return self._new_pushes(views, actions, (
+            a for ins in self._end_depths() for m, wc in margins
+            for a in self.options(obs, views, insertions=ins, wall_margin=m,
+                                  min_distance=self.end_shortest, wall_clearance=wc,
+                                  back=back)))
+
+    def _end_depths(self) -> list[tuple[float, ...]]:
+        """The blade depths the endgame offers, each on its own (REVEAL's, all together, when
+        ``end_insertions`` is empty)."""
+        return [(x,) for x in self.end_insertions] or [self.insertions]
+
+    def _new_pushes(self, views: list[BodyView], actions: list[Action],
+                    pushes: Iterable[Action]) -> list[Action]:
+        """``pushes`` less those that repeat one of ``actions`` (or one before them) or are
+        known to fail, in order."""
+        have = {_key(a) for a in actions}
+        out = []
+        for a in pushes:
+            k = _key(a)
+            if k not in have and not self._is_blocked(a, views):
+                have.add(k)
+                out.append(a)
         return out
+
+    def sweeps(self, obs: Observation, views: list[BodyView],
+               actions: list[Action]) -> list[Action]:
+        """The rows pushed all the way (REVEAL's ``sweep`` pushes) at each blade depth of
+        ``end_insertions``, less those among ``actions`` or known to fail."""
+        def rows(ins: tuple[float, ...]) -> list[Action]:
+            plain = {_key(a) for a in self.options(obs, views, insertions=ins, sweep=False)}
+            return [a for a in self.options(obs, views, insertions=ins, sweep=True)
+                    if _key(a) not in plain]
+
+        return self._new_pushes(views, actions,
+                                (a for ins in self._end_depths() for a in rows(ins)))
+
+    def reaching(self, obs: Observation, views: list[BodyView],
+                 actions: list[Action]) -> list[Action]:
+        """The pushes planned with each body only as deep as it is seen (``back="seen"``), at
+        each blade depth and wall margin of :meth:`end_options`, less those among ``actions``
+        or known to fail."""
+        return self.end_options(obs, views, actions, back="seen")
 
     def retries(self, obs: Observation, views: list[BodyView], actions: list[Action],
                 made: list[Action] | None = None) -> list[Action]:
@@ -414,8 +472,13 @@ class Endgame(StepSeeded, Reveal):
             if not endgame:
                 return choice
             extra = self.end_options(obs, views, actions)
-            if extra and self.end_loops:
+            far = self.sweeps(obs, views, actions + extra) if self.end_sweep else []
+            if self.end_reach:
+                far = far + self.reaching(obs, views, actions + extra + far)
+            if self.end_loops:
                 extra = [a for a in extra if not self._repeats(a, made)]
+                far = [a for a in far if not self._repeats(a, made)]
+            extra = extra + far
             if extra:
                 ranked, order, _ = self.risk_order(obs, table, poses, actions + extra, views)
                 self.last_offered = [ranked[i][3] for i in order]
@@ -426,6 +489,10 @@ class Endgame(StepSeeded, Reveal):
             return head[0]
         if choice not in head:
             head = [choice, *head[: self.top - 1]]
+        # every one of the further pushes is scored, but none that would cover the visible
+        # target (REVEAL's ranking has left those out of ``ranked``)
+        kept = {r[3] for r in ranked}
+        head = head + [a for a in far if a in kept and a not in head]
         weights = None if self._weights is None else self._weights[poses]
         targets = table.poses[poses]
         if self.fit and np.any(obs.target_mask):
@@ -459,7 +526,7 @@ def _endgame(**kwargs) -> Policy:
 def _endgame_sweep(**kwargs) -> Policy:
     # the rows pushed all the way too, with their risk model (docs/endgame.md, "Tried on
     # 2026-12-22 (3)"): fewer pushes, fewer targets on Table I's scenes; not the default
-    pol = Endgame(**{"sweep": True, **kwargs})
+    pol = Endgame(**{"sweep": True, "end_sweep": False, "end_reach": False, **kwargs})
     pol.name = "endgame-sweep"
     return pol
 
@@ -470,6 +537,6 @@ def _posterior(**kwargs) -> Policy:
     # ``spare`` and the partly seen target's options
     pol = Endgame(**{"learned_poses": True, "solid": False, "spare": False,
                      "end_shortest": None, "end_wall_gap": None, "fit": False, "gain": False,
-                     **kwargs})
+                     "end_sweep": False, "end_reach": False, **kwargs})
     pol.name = "posterior"
     return pol

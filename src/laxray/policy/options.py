@@ -25,10 +25,16 @@ from .actions import DIRECTIONS, Action, BladeSpec, BodyView, body_views, seen_p
 
 
 def _nearest_ahead(pts: np.ndarray, owner: np.ndarray, v: BodyView, direction: str,
-                   exclude: set[int], clearance: float) -> tuple[float, int]:
-    """Free distance ahead of ``v`` in its depth band, and who stops it (0: the wall)."""
+                   exclude: set[int], clearance: float,
+                   back: str = "width") -> tuple[float, int]:
+    """Free distance ahead of ``v`` in its depth band, and who stops it (0: the wall).
+
+    The band runs from the body's nearest seen point back by its seen width (``back="width"``:
+    a square cuboid or a cylinder is as deep as it is wide) or to its deepest seen point
+    (``"seen"``: only what the camera shows of it)."""
     yf = v.y_front
-    y_back = yf + max(v.width, 0.02)
+    y_back = (yf + max(v.width, 0.02) if back == "width"
+              else float(np.max(v.points[:, 1])) if len(v.points) else yf)
     band = (pts[:, 1] > yf - clearance) & (pts[:, 1] < y_back + clearance)
     band &= ~np.isin(owner, list(exclude))
     if direction == "right":
@@ -96,7 +102,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  wall_margin: float = 0.0,
                  extra: tuple[np.ndarray, np.ndarray] | None = None,
                  blade_pad: float = 0.0, edge_margin: float = 0.0,
-                 edge_pad: float = 0.0, wall_clearance: float | None = None) -> list[Action]:
+                 edge_pad: float = 0.0, wall_clearance: float | None = None,
+                 back: str = "width") -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -164,6 +171,13 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         Added to ``blade_pad`` for a push whose blade goes in beside a side of the body that is
         not seen as its silhouette (:func:`seen_edge`).
 
+    back : str
+        How deep a body is taken to be when looking for what stops it: ``"width"`` (as deep
+        as its seen width from its nearest seen point) or ``"seen"`` (to its deepest seen
+        point: a seen point behind that, such as the face of a target the body stands
+        against, does not stop it; what the unseen back then meets is left to whoever judges
+        the push on whole scenes).
+
     Returns
     -------
     list of Action
@@ -171,6 +185,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
     """
     if apart not in ("drop", "leave"):
         raise ValueError(f"apart must be 'drop' or 'leave', got {apart!r}")
+    if back not in ("width", "seen"):
+        raise ValueError(f"back must be 'width' or 'seen', got {back!r}")
     views = body_views(obs) if views is None else views
     if not views:
         return []
@@ -213,7 +229,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
             closing = 0.0  # gaps the blade closes before the last body moves
             cut, cut_closing = None, 0.0  # where the chain comes apart (apart="leave")
             while True:
-                gap, who = _nearest_ahead(pts, owner, last, direction, set(group), clearance)
+                gap, who = _nearest_ahead(pts, owner, last, direction, set(group), clearance,
+                                          back)
                 wall = (hw - last.x_max) if direction == "right" else (last.x_min + hw)
                 if gap < wall and who > 0 and gap < touch and len(group) < max_group:
                     if (hold is not None and cut is None

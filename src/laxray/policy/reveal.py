@@ -614,21 +614,22 @@ class Reveal(Policy):
                 insertions: tuple[float, ...] | None = None,
                 wall_margin: float | None = None,
                 min_distance: float | None = None,
-                wall_clearance: float | None = None) -> list[Action]:
-        """The widened push set; ``insertions``, ``wall_margin``, ``min_distance`` and
-        ``wall_clearance`` (:func:`~laxray.policy.options.push_options`'), when given, in
-        place of the policy's own."""
+                wall_clearance: float | None = None,
+                sweep: bool | None = None, back: str = "width") -> list[Action]:
+        """The widened push set; ``insertions``, ``wall_margin``, ``min_distance``,
+        ``wall_clearance`` and ``sweep`` (:func:`~laxray.policy.options.push_options`'), when
+        given, in place of the policy's own; ``back``: push_options'."""
         extra = {} if min_distance is None else {"min_distance": float(min_distance)}
         return push_options(obs, views, max_group=self.max_group if self.chains else 1,
                             fractions=self.fractions,
                             insertions=self.insertions if insertions is None else insertions,
-                            sweep=self.sweep,
+                            sweep=self.sweep if sweep is None else sweep,
                             wall_margin=self.wall_margin if wall_margin is None else wall_margin,
                             plate=self.plate,
                             hold=self.chain_hold, apart=self.chain_apart,
                             extra=self._remembered_points(obs, views), blade_pad=self.blade_pad,
                             edge_margin=self.edge_margin, edge_pad=self.edge_pad,
-                            wall_clearance=wall_clearance, **extra)
+                            wall_clearance=wall_clearance, back=back, **extra)
 
     def _remembered_points(self, obs: Observation, views: list[BodyView],
                            ) -> tuple[np.ndarray, np.ndarray] | None:
