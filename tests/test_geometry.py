@@ -101,6 +101,21 @@ def test_grazing_and_touching():
     assert gap(a, 0.0, touching, 0.0) == pytest.approx(0.0, abs=1e-12)
 
 
+@pytest.mark.parametrize("b, rb", [(box_vertices((0.2, 0.0), (0.1, 0.1), 0.3), 0.0),
+                                    (np.array([[0.15, 0.0]]), 0.04)])
+def test_touching_after_a_sweep_moves_apart_freely(b, rb):
+    # a sweep stops where the shapes overlap by EPS; rounding leaves them a hair either side,
+    # and moving apart from there must never count as running into the other shape
+    a = box_vertices((0, 0), (0.1, 0.1), 0.0)
+    s = sweep_distance(a, 0.0, b, rb, 1.0, 0.0)
+    assert 0.0 < s < 0.1
+    for extra in (-2e-9, -1e-9, 0.0, 1e-9, 2e-9):
+        moved = a + np.array([s + extra, 0.0])
+        assert sweep_distance(moved, 0.0, b, rb, -1.0, 0.0) == math.inf
+        assert sweep_distance(moved, 0.0, b, rb, 0.0, -1.0) == math.inf  # grazing or away
+        assert sweep_distance(moved, 0.0, b, rb, 1.0, 0.0) == pytest.approx(0.0, abs=1e-8)
+
+
 shape_st = st.one_of(
     st.tuples(st.just("box"), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(0.01, 0.15),
               st.floats(0.01, 0.15), st.floats(0, math.pi)),

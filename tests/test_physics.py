@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from conftest import box, cyl, make_scene, prism
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from laxray import Blade, generate_scene, push
@@ -58,6 +58,24 @@ def test_bodies_side_by_side_do_not_drag_each_other():
                    target_id=3)
     new, r = push(s, 1, "right", 0.4)
     assert r.moved == (1,)
+
+
+@given(st.booleans(), st.floats(0.0, 0.02), st.floats(-0.01, 0.01), st.floats(0.0, 1.5))
+def test_a_body_pushed_away_leaves_the_one_it_touches(cylinder, dx, dy, yaw):
+    # body 1 pushes body 2 left, leaving the two touching; pushed back right, with the blade
+    # in front of body 2, body 1 must leave body 2 where it stands (it once carried it along
+    # about two times in five: the touch a push leaves counted as a collision either way)
+    b1 = cyl(1, 0.0, 0.2, r=0.03) if cylinder else box(1, 0.0, 0.2)
+    s = make_scene([b1, box(2, -0.08 - dx, 0.25 + dy, yaw=yaw), box(3, 0.2, 0.5, h=0.07)],
+                   target_id=3)
+    s1, r1 = push(s, 1, "left", 0.1, start=(0.04 if cylinder else 0.03, 0.2))
+    assume(set(r1.moved) == {1, 2})
+    start = (s1.body(1).center[0] - (0.035 if cylinder else 0.03),
+             min(0.2, s1.body(2).shape.bounds[1] - 0.002))
+    s2, r2 = push(s1, 1, "right", 0.1, start=start)
+    assume(not r2.refused)
+    assert r2.moved == (1,)
+    assert s2.body(2).center == s1.body(2).center
 
 
 def test_blade_path_blocked_refuses_push():

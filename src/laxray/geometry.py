@@ -23,6 +23,12 @@ import numpy as np
 EPS = 1e-9
 
 _INF = math.inf
+#: Overlap (metres) up to which shapes count as touching in :func:`ray_entry` (a few EPS:
+#: what a sweep leaves, with rounding); the step it probes the ray's way by, and the rate of
+#: approach below which a ray only grazes (about 0.06 degrees).
+_TOUCH = 4 * EPS
+_STEP = 1e-6
+_INWARD = 1e-3
 
 
 @nb.njit(cache=True)
@@ -218,8 +224,19 @@ def ray_entry(poly: np.ndarray, radius: float, dx: float, dy: float) -> float:
     """Distance the origin can travel along unit ``d`` before entering ``poly`` grown by ``radius``.
 
     Contact within :data:`EPS` counts as touching: a ray that starts touching and points inward
-    returns 0, one that grazes or points away returns inf.
+    returns 0, one that grazes or points away returns inf. A sweep stops where the shapes overlap
+    by :data:`EPS`, so shapes left in contact by a push overlap by about that much (rounding puts
+    it on either side); up to :data:`_TOUCH` of overlap still counts as touching, and which way
+    the ray points decides, so that a body moved away from one it touches does not carry it.
     """
+    gap0 = origin_signed_distance(poly) - radius
+    if -_TOUCH <= gap0 <= _TOUCH:
+        # touching: the ray enters only if it goes deeper (a convex shape is never re-entered)
+        ahead = poly.copy()
+        ahead[:, 0] -= _STEP * dx
+        ahead[:, 1] -= _STEP * dy
+        deeper = origin_signed_distance(ahead) - radius < gap0 - _INWARD * _STEP
+        return 0.0 if deeper else _INF
     r = radius - EPS
     if r <= 0.0:
         if poly.shape[0] < 3:

@@ -103,7 +103,10 @@ def _shape_at(verts, nv, k, off_x, off_y):
 
 @nb.njit(cache=True)
 def _simulate(verts, nverts, radii, blade_hits, target, blade, dx, dy, distance, hw, depth):
-    """Core of :func:`push`. Returns (travel per body, blade travel, stop code, stopper)."""
+    """Core of :func:`push`. Returns (travel per body, blade travel, stop code, stopper).
+
+    A body joins the moving ones only when one of them (or the blade) runs into it; one that a
+    moving body merely touches from behind stays (:func:`~laxray.geometry.ray_entry`)."""
     n = verts.shape[0]
     travel = np.zeros(n)
     moving = np.zeros(n, dtype=np.bool_)
