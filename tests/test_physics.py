@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from conftest import box, cyl, make_scene, prism
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from laxray import Blade, generate_scene, push
@@ -190,3 +190,56 @@ def test_push_is_deterministic(seed, body, direction, dist):
     b, rb = push(scene, body, direction, dist)
     assert [x.to_dict() for x in a.bodies] == [x.to_dict() for x in b.bodies]
     assert ra == rb
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 8), st.lists(
+    st.tuples(st.integers(0, 7), st.sampled_from(["left", "right"]), st.floats(0.0, 0.4)),
+    min_size=1, max_size=4))
+def test_planner_layout_key_follows_the_moved_bodies(seed, n, pushes):
+    # the planner keys a push's result by updating only the moved bodies' places: the same key
+    # as computed afresh
+    from laxray.sim.planner import _key, _moved_key
+
+    s = generate_scene(n, seed=seed)
+    key = _key(s)
+    for k, direction, dist in pushes:
+        body = s.occluders[k % len(s.occluders)].id
+        new, r = push(s, body, direction, dist)
+        key = _moved_key(key, s._index, new, r.moved)
+        assert key == _key(new)
+        s = new
+
+
+def _plan_every_push(scene, success=0.9, max_depth=2, short=0.1):
+    """The planner's search with no push skipped and every key computed afresh."""
+    from laxray.render import visible_fraction
+    from laxray.sim.planner import _key
+
+    frontier, seen = [(scene, [])], {_key(scene)}
+    for _ in range(max_depth):
+        nxt = []
+        for state, path in frontier:
+            for body in state.occluders:
+                for direction in ("left", "right"):
+                    for dist in (1.0, short):
+                        new, r = push(state, body.id, direction, dist)
+                        if r.refused or not r.moved or _key(new) in seen:
+                            continue
+                        seen.add(_key(new))
+                        if visible_fraction(new) >= success:
+                            return path + [(body.id, direction, dist)]
+                        nxt.append((new, path + [(body.id, direction, dist)]))
+        frontier = nxt
+    return None
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([4, 6, 8]))
+def test_planner_finds_what_trying_every_push_finds(seed, n):
+    from laxray.sim.planner import plan
+
+    s = generate_scene(n, seed=seed)
+    got = plan(s, max_depth=2)
+    assert (None if got is None else [(p.body, p.direction, p.distance) for p in got]) == \
+        _plan_every_push(s)

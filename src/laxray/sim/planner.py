@@ -13,8 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..render import visible_fraction
-from ..scene import Scene
-from .physics import Blade, push
+from ..scene import Body, Scene
+from .physics import Blade, default_start, direction_vector, push
 
 
 @dataclass(frozen=True)
@@ -27,7 +27,23 @@ class OraclePush:
 
 
 def _key(scene: Scene) -> tuple:
-    return tuple((round(x, 3), round(y, 3)) for x, y in (b.position for b in scene.bodies))
+    return tuple(_place(b) for b in scene.bodies)
+
+
+def _place(body: Body) -> tuple[float, float]:
+    # Body.position without its cached_property (a box's or a cylinder's is its centre)
+    x, y = body.position if body.kind == "prism" else body.center
+    return round(x, 3), round(y, 3)
+
+
+def _moved_key(key: tuple, index: dict[int, int], new: Scene, moved: tuple[int, ...]) -> tuple:
+    """:func:`_key` of ``new``, a push's result from a scene of key ``key`` and body index
+    ``index`` (the same bodies in the same order; only ``moved`` moved)."""
+    out = list(key)
+    for m in moved:
+        i = index[m]
+        out[i] = _place(new.bodies[i])
+    return tuple(out)
 
 
 def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 20000,
@@ -51,29 +67,39 @@ def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 2
     blade = blade or Blade()
     if visible_fraction(scene) >= success:
         return []
-    frontier: list[tuple[Scene, list[OraclePush]]] = [(scene, [])]
-    seen = {_key(scene)}
+    frontier: list[tuple[Scene, list[OraclePush], tuple]] = [(scene, [], _key(scene))]
+    seen = {frontier[0][2]}
     spent = 0
     for _ in range(max_depth):
         nxt = []
-        for state, path in frontier:
+        for state, path, key in frontier:
             for body in state.occluders:
                 for direction in ("left", "right"):
+                    # the blade's start does not depend on the distance
+                    start = default_start(state, body.id, direction_vector(direction), blade)
+                    far = None
                     for dist in (1.0, short):
                         if spent >= budget:
                             return None
                         spent += 1
-                        new, r = push(state, body.id, direction, dist, blade=blade)
+                        if far is not None and (far.refused or not far.moved
+                                                or far.distance <= dist):
+                            # the shorter push would do what the longer one did: refused, or
+                            # the same events up to where that one stopped (its layout seen)
+                            continue
+                        new, r = push(state, body.id, direction, dist, blade=blade,
+                                      start=start)
+                        far = r
                         if r.refused or not r.moved:
                             continue
-                        k = _key(new)
+                        k = _moved_key(key, state._index, new, r.moved)
                         if k in seen:
                             continue
                         seen.add(k)
                         step = path + [OraclePush(body.id, direction, dist)]
                         if visible_fraction(new) >= success:
                             return step
-                        nxt.append((new, step))
+                        nxt.append((new, step, k))
         frontier = nxt
         if not frontier:
             return None
