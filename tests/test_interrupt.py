@@ -72,6 +72,12 @@ def test_search_interrupted(tmp_path: Path) -> None:
     scene = tmp_path / "s.json"
     subprocess.run([sys.executable, "-m", "laxray", "scene", "--occluders", "8", "--seed", "3",
                     "-o", str(scene)], check=True, capture_output=True)
+    # a short search first compiles the numba kernels the search needs (a clean checkout has
+    # none on disk, and on a loaded machine their compiling can outlast the 4 s below: a
+    # Ctrl-C inside llvmlite's compiler is not the search's to catch)
+    subprocess.run([sys.executable, "-m", "laxray", "search", str(scene), "--policy", "der-1",
+                    "--max-steps", "1"], cwd=tmp_path, check=True, capture_output=True,
+                   timeout=600)
     # der-5 takes far longer than the interrupt's 4 s over its first decision (its lookahead
     # grows with the power of 5), so the interrupt lands inside the search's own work
     proc = _start(["search", str(scene), "--policy", "der-5", "--success", "1"], tmp_path)

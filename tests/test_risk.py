@@ -271,7 +271,9 @@ def test_spec_refuses_bad_values():
 
 def test_train_risk_command_writes_a_usable_model(tmp_path: Path, capsys):
     out = tmp_path / "risk.json"
-    code = main(["train-risk", "--seeds", "100", "--counts", "6", "--scenes", "4",
+    # a few searches whose pushes include lost ones (a model needs both labels; FOSS without
+    # the sticky touch loses none in seed 100's first four 6-occluder scenes)
+    code = main(["train-risk", "--seeds", "103", "--counts", "8", "--scenes", "4",
                  "--out", str(out), "--workers", "1", "--no-progress"])
     text = capsys.readouterr().out
     assert code == 0, text
