@@ -242,8 +242,7 @@ def ray_entry(poly: np.ndarray, radius: float, dx: float, dy: float) -> float:
         if poly.shape[0] < 3:
             return _INF
         return _ray_slab_polygon(poly, EPS - radius, dx, dy)
-    sd = origin_signed_distance(poly)
-    if sd < r:
+    if gap0 < -EPS:  # overlapping (beyond touching): no travel
         return 0.0
     n = poly.shape[0]
     if n == 1:

@@ -31,8 +31,7 @@ def _key(scene: Scene) -> tuple:
 
 
 def _place(body: Body) -> tuple[float, float]:
-    # Body.position without its cached_property (a box's or a cylinder's is its centre)
-    x, y = body.position if body.kind == "prism" else body.center
+    x, y = body.position
     return round(x, 3), round(y, 3)
 
 
