@@ -39,6 +39,13 @@ def _shade(nx: float, ny: float, nz: float, dx: float, dy: float, dz: float) -> 
 
 
 @nb.njit(cache=True)
+def _ray(rot, a, b):
+    """World direction of the camera ray through normalised image point ``(a, b)``."""
+    return (rot[0, 0] * a + rot[0, 1] * b + rot[0, 2], rot[1, 0] * a + rot[1, 1] * b + rot[1, 2],
+            rot[2, 0] * a + rot[2, 1] * b + rot[2, 2])
+
+
+@nb.njit(cache=True)
 def _background(o, rot, fx, fy, cx, cy, width, height, sw, sd, sh, normals):
     depth = np.full((height, width), np.nan)
     face = np.zeros((height, width), dtype=np.int8)
@@ -48,9 +55,7 @@ def _background(o, rot, fx, fy, cx, cy, width, height, sw, sd, sh, normals):
         for u in range(width):
             a = (u - cx) / fx
             b = (v - cy) / fy
-            dx = rot[0, 0] * a + rot[0, 1] * b + rot[0, 2]
-            dy = rot[1, 0] * a + rot[1, 1] * b + rot[1, 2]
-            dz = rot[2, 0] * a + rot[2, 1] * b + rot[2, 2]
+            dx, dy, dz = _ray(rot, a, b)
             if dy <= 1e-12:
                 continue
             lam0 = -o[1] / dy
@@ -237,9 +242,7 @@ def _render_bodies(depth, seg, rgb, o, rot, w2c, fx, fy, cx, cy, verts, nverts, 
             b = (v - cy) / fy
             for u in range(u0, u1):
                 a = (u - cx) / fx
-                dx = rot[0, 0] * a + rot[0, 1] * b + rot[0, 2]
-                dy = rot[1, 0] * a + rot[1, 1] * b + rot[1, 2]
-                dz = rot[2, 0] * a + rot[2, 1] * b + rot[2, 2]
+                dx, dy, dz = _ray(rot, a, b)
                 lam, nx, ny, nz = _hit(o, dx, dy, dz, verts[k], nv, radii[k], heights[k])
                 if lam == math.inf:
                     continue
@@ -274,9 +277,7 @@ def _target_visibility(o, rot, w2c, fx, fy, cx, cy, width, height, verts, nverts
         b = (v - cy) / fy
         for u in range(u0, u1):
             a = (u - cx) / fx
-            dx = rot[0, 0] * a + rot[0, 1] * b + rot[0, 2]
-            dy = rot[1, 0] * a + rot[1, 1] * b + rot[1, 2]
-            dz = rot[2, 0] * a + rot[2, 1] * b + rot[2, 2]
+            dx, dy, dz = _ray(rot, a, b)
             lam, _, _, _ = _hit(o, dx, dy, dz, verts[target], nverts[target], radii[target],
                                 heights[target])
             if lam == math.inf:

@@ -11,7 +11,7 @@ import math
 import os
 import tempfile
 from collections.abc import Iterable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -112,11 +112,18 @@ class Body:
 
     def translated(self, dx: float, dy: float) -> Body:
         """The same body moved by ``(dx, dy)`` (pushes never rotate a body)."""
+        # a copy of the fields alone (what dataclasses.replace makes, without its overhead:
+        # pushes in planning make many); the cached shape and position are not carried
+        new = object.__new__(Body)
+        d = new.__dict__
+        for name in _BODY_FIELDS:
+            d[name] = self.__dict__[name]
         if self.kind == "prism":
-            fp = tuple((x + dx, y + dy) for x, y in self.footprint)
-            return replace(self, footprint=fp)
-        cx, cy = self.center
-        return replace(self, center=(cx + dx, cy + dy))
+            d["footprint"] = tuple((x + dx, y + dy) for x, y in self.footprint)
+        else:
+            cx, cy = self.center
+            d["center"] = (cx + dx, cy + dy)
+        return new
 
     @cached_property
     def position(self) -> tuple[float, float]:
@@ -144,6 +151,9 @@ class Body:
         d["height"] = self.height
         d["color"] = list(self.color)
         return d
+
+
+_BODY_FIELDS = tuple(f.name for f in fields(Body))
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,6 +199,14 @@ class Scene:
     def with_bodies(self, bodies: Iterable[Body]) -> Scene:
         """A copy with other bodies (same shelf, camera, target)."""
         return replace(self, bodies=tuple(bodies))
+
+    def with_moved(self, bodies: Iterable[Body], moved: Iterable[int]) -> Scene:
+        """A copy with other bodies where only those at the indices ``moved`` changed, and only
+        by a translation: the packed arrays are this scene's with those rows replaced."""
+        new = self.with_bodies(bodies)
+        if "packed" in self.__dict__:
+            new.__dict__["packed"] = self.packed.with_rows(new.bodies, moved)
+        return new
 
     def with_camera(self, camera: Camera) -> Scene:
         """A copy seen from another camera."""
@@ -320,6 +338,17 @@ class PackedBodies:
         return cls(np.array([b.id for b in bodies], dtype=np.int64), verts, nverts,
                    np.array([s.radius for s in shapes]), np.array([b.height for b in bodies]),
                    np.array([b.color for b in bodies], dtype=np.float64).reshape(-1, 3))
+
+    def with_rows(self, bodies: tuple[Body, ...], rows: Iterable[int]) -> PackedBodies:
+        """These arrays with the footprints of ``bodies[i]`` for ``i`` in ``rows`` (bodies
+        translated, so ids, vertex counts, radii, heights and colours are shared)."""
+        verts = self.verts.copy()
+        for i in rows:
+            v = bodies[i].shape.vertices
+            k = len(v)
+            verts[i, :k] = v
+            verts[i, k:] = v[-1]
+        return PackedBodies(self.ids, verts, self.nverts, self.radii, self.heights, self.colors)
 
 
 def _is_int(v: Any) -> bool:

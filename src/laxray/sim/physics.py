@@ -101,12 +101,61 @@ def _shape_at(verts, nv, k, off_x, off_y):
     return out
 
 
+#: Clearance (metres) beyond which two bounding boxes cannot hold a contact that a sweep would
+#: report (a sweep stops within a few EPS of touching): pairs farther apart are not swept.
+_BOX_MARGIN = 1e-6
+
+
+@nb.njit(cache=True)
+def _bounds(verts, nverts, radii):
+    """Axis-aligned bounds ``(xmin, xmax, ymin, ymax)`` of each body's rounded footprint."""
+    n = verts.shape[0]
+    out = np.empty((n, 4))
+    for k in range(n):
+        x0 = x1 = verts[k, 0, 0]
+        y0 = y1 = verts[k, 0, 1]
+        for i in range(1, nverts[k]):
+            x0 = min(x0, verts[k, i, 0])
+            x1 = max(x1, verts[k, i, 0])
+            y0 = min(y0, verts[k, i, 1])
+            y1 = max(y1, verts[k, i, 1])
+        out[k, 0] = x0 - radii[k]
+        out[k, 1] = x1 + radii[k]
+        out[k, 2] = y0 - radii[k]
+        out[k, 3] = y1 + radii[k]
+    return out
+
+
+@nb.njit(cache=True)
+def _may_meet(a, ox, oy, b, dx, dy, reach):
+    """Whether bounds ``a`` moved by ``(ox, oy)`` and then swept ``reach`` along ``d`` come within
+    :data:`_BOX_MARGIN` of bounds ``b`` (if not, the shapes cannot meet within ``reach``)."""
+    x0 = a[0] + ox
+    x1 = a[1] + ox
+    y0 = a[2] + oy
+    y1 = a[3] + oy
+    ex = dx * reach
+    ey = dy * reach
+    if ex < 0.0:
+        x0 += ex
+    else:
+        x1 += ex
+    if ey < 0.0:
+        y0 += ey
+    else:
+        y1 += ey
+    m = _BOX_MARGIN
+    return x0 - m <= b[1] and b[0] <= x1 + m and y0 - m <= b[3] and b[2] <= y1 + m
+
+
 @nb.njit(cache=True)
 def _simulate(verts, nverts, radii, blade_hits, target, blade, dx, dy, distance, hw, depth):
     """Core of :func:`push`. Returns (travel per body, blade travel, stop code, stopper).
 
     A body joins the moving ones only when one of them (or the blade) runs into it; one that a
-    moving body merely touches from behind stays (:func:`~laxray.geometry.ray_entry`)."""
+    moving body merely touches from behind stays (:func:`~laxray.geometry.ray_entry`). A pair
+    whose bounding boxes stay apart over the travel still possible is not swept (it could not
+    end the step sooner)."""
     n = verts.shape[0]
     travel = np.zeros(n)
     moving = np.zeros(n, dtype=np.bool_)
@@ -114,6 +163,12 @@ def _simulate(verts, nverts, radii, blade_hits, target, blade, dx, dy, distance,
     remaining = distance
     code = 0  # 0 completed, 1 wall, 2 target
     stopper = -1
+    box = _bounds(verts, nverts, radii)
+    bbox = np.empty(4)
+    bbox[0] = blade[:, 0].min()
+    bbox[1] = blade[:, 0].max()
+    bbox[2] = blade[:, 1].min()
+    bbox[3] = blade[:, 1].max()
     # wall half-planes: n . p <= c
     wn = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
     wc = np.array([hw, hw, depth, 0.0])
@@ -143,13 +198,15 @@ def _simulate(verts, nverts, radii, blade_hits, target, blade, dx, dy, distance,
             if moving[j]:
                 continue
             other = _shape_at(verts, nverts, j, 0.0, 0.0)
-            if blade_hits[j]:
+            if blade_hits[j] and _may_meet(bbox, done * dx, done * dy, box[j], dx, dy, best):
                 s = sweep_distance(bl, 0.0, other, radii[j], dx, dy)
                 if s < best:
                     best = s
                     event = j
             for k in range(n):
                 if not moving[k]:
+                    continue
+                if not _may_meet(box[k], dx * travel[k], dy * travel[k], box[j], dx, dy, best):
                     continue
                 shp = _shape_at(verts, nverts, k, dx * travel[k], dy * travel[k])
                 s = sweep_distance(shp, radii[k], other, radii[j], dx, dy)
@@ -198,7 +255,18 @@ def default_start(scene: Scene, body_id: int, direction: np.ndarray,
     The tip sits at the depth of the body's centre; it is placed by sweeping the blade toward
     the body along the push direction from a point clear of it.
     """
-    shape = scene.body(body_id).shape
+    body = scene.body(body_id)
+    # it depends on the body alone: kept with the body object (planning asks it again and again
+    # for the bodies a push left where they were)
+    starts = body.__dict__.setdefault("_blade_starts", {})
+    key = (float(direction[0]), float(direction[1]), blade)
+    hit = starts.get(key)
+    if hit is None:
+        hit = starts[key] = _start(body.shape, np.asarray(direction, dtype=float), blade)
+    return hit
+
+
+def _start(shape: Footprint, direction: np.ndarray, blade: Blade) -> tuple[float, float]:
     c = shape.centroid
     reach = float(np.max(np.linalg.norm(shape.vertices - c, axis=1))) + shape.radius
     back = reach + blade.thickness
@@ -218,13 +286,24 @@ def blade_blocker(scene: Scene, start: tuple[float, float], blade: Blade = Blade
         return f"blade start x = {x:.3f} m is outside the shelf"
     if not (0.0 <= y <= scene.shelf.depth + TOLERANCE):
         return f"blade start depth y = {y:.3f} m is outside the shelf"
-    fp = blade.footprint(x, y)
-    for b in scene.bodies:
-        if b.height <= blade.z:
-            continue
-        if fp.gap(b.shape) < -10 * TOLERANCE:
-            return f"body {b.id} blocks the blade's way in"
+    pk = scene.packed
+    k = _blocker(blade.footprint(x, y).vertices, pk.verts, pk.nverts, pk.radii, pk.heights,
+                 blade.z, -10 * TOLERANCE)
+    if k >= 0:
+        return f"body {int(pk.ids[k])} blocks the blade's way in"
     return None
+
+
+@nb.njit(cache=True)
+def _blocker(fp, verts, nverts, radii, heights, z, limit):
+    """Index of the first body taller than ``z`` that the blade footprint ``fp`` overlaps by
+    more than ``-limit``, or -1."""
+    for k in range(verts.shape[0]):
+        if heights[k] <= z:
+            continue
+        if gap(fp, 0.0, verts[k, : nverts[k]], radii[k]) < limit:
+            return k
+    return -1
 
 
 def push(scene: Scene, body_id: int | None, direction: str | tuple[float, float] | np.ndarray,
@@ -268,15 +347,22 @@ def push(scene: Scene, body_id: int | None, direction: str | tuple[float, float]
     d = direction_vector(direction)
     if start is None:
         start = default_start(scene, body_id, d, blade)
-    start = (float(start[0]), float(start[1]))
-    dvec = (float(d[0]), float(d[1]))
+    return push_from(scene, (float(d[0]), float(d[1])), float(distance), blade,
+                     (float(start[0]), float(start[1])))
 
-    def refused(why: str) -> tuple[Scene, PushResult]:
-        return scene, PushResult(0.0, (), STOP_REFUSED, start, dvec, float(distance), why)
 
-    why = blade_blocker(scene, start, blade)
-    if why:
-        return refused(why)
+def push_from(scene: Scene, dvec: tuple[float, float], distance: float, blade: Blade,
+              start: tuple[float, float], placed: bool = False) -> tuple[Scene, PushResult]:
+    """:func:`push` from the blade start ``start`` along the unit vector ``dvec``, without
+    checking its arguments (for planners, which push many times).
+
+    ``placed``: the blade is known to go in at ``start`` in this scene (a push from the same
+    start in the same scene was not refused), so that test is skipped.
+    """
+    if not placed:
+        why = blade_blocker(scene, start, blade)
+        if why:
+            return scene, PushResult(0.0, (), STOP_REFUSED, start, dvec, distance, why)
     if distance == 0:
         return scene, PushResult(0.0, (), STOP_COMPLETED, start, dvec, 0.0)
     pk = scene.packed
@@ -284,7 +370,7 @@ def push(scene: Scene, body_id: int | None, direction: str | tuple[float, float]
     target = scene._index[scene.target_id]
     bl = blade.footprint(*start).vertices
     travel, done, code, stopper = _simulate(pk.verts, pk.nverts, pk.radii, blade_hits, target,
-                                            bl, dvec[0], dvec[1], float(distance),
+                                            bl, dvec[0], dvec[1], distance,
                                             scene.shelf.width / 2, scene.shelf.depth)
     moved_idx = np.flatnonzero(travel > 0.0)
     bodies = list(scene.bodies)
@@ -296,9 +382,8 @@ def push(scene: Scene, body_id: int | None, direction: str | tuple[float, float]
     elif code == 2:
         detail = f"target (body {scene.target_id})"
     moved = tuple(int(pk.ids[k]) for k in moved_idx)
-    new = scene.with_bodies(bodies) if moved else scene
-    return new, PushResult(float(done), moved, _REASONS[code], start, dvec, float(distance),
-                           detail)
+    new = scene.with_moved(bodies, moved_idx) if moved else scene
+    return new, PushResult(float(done), moved, _REASONS[code], start, dvec, distance, detail)
 
 
 def overlaps(scene: Scene, tol: float = 1e-6) -> list[tuple[int, int, float]]:
@@ -314,5 +399,5 @@ def overlaps(scene: Scene, tol: float = 1e-6) -> list[tuple[int, int, float]]:
     return out
 
 
-__all__ = ["Blade", "PushResult", "push", "default_start", "blade_blocker", "overlaps",
+__all__ = ["Blade", "PushResult", "push", "push_from", "default_start", "blade_blocker", "overlaps",
            "direction_vector", "EPS"]

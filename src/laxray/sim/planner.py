@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..render import visible_fraction
 from ..scene import Body, Scene
-from .physics import Blade, default_start, direction_vector, push
+from ..target_view import TargetView
+from .physics import Blade, default_start, direction_vector, push_from
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,10 @@ class OraclePush:
     body: int
     direction: str
     distance: float
+
+
+_DIRECTIONS = tuple((d, direction_vector(d)) for d in ("left", "right"))
+_UNIT = {d: (float(v[0]), float(v[1])) for d, v in _DIRECTIONS}
 
 
 def _key(scene: Scene) -> tuple:
@@ -64,18 +68,21 @@ def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 2
     blade : Blade, optional
     """
     blade = blade or Blade()
-    if visible_fraction(scene) >= success:
+    view = TargetView(scene)  # the target's rays, cast once: a push moves a few bodies
+    if view.fraction(scene) >= success:
         return []
-    frontier: list[tuple[Scene, list[OraclePush], tuple]] = [(scene, [], _key(scene))]
+    # each state: the scene, the pushes to it, its layout key, the bodies moved since `scene`
+    frontier: list[tuple[Scene, list[OraclePush], tuple, frozenset[int]]] = [
+        (scene, [], _key(scene), frozenset())]
     seen = {frontier[0][2]}
     spent = 0
     for _ in range(max_depth):
         nxt = []
-        for state, path, key in frontier:
+        for state, path, key, changed in frontier:
             for body in state.occluders:
-                for direction in ("left", "right"):
+                for direction, dvec in _DIRECTIONS:
                     # the blade's start does not depend on the distance
-                    start = default_start(state, body.id, direction_vector(direction), blade)
+                    start = default_start(state, body.id, dvec, blade)
                     far = None
                     for dist in (1.0, short):
                         if spent >= budget:
@@ -86,8 +93,9 @@ def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 2
                             # the shorter push would do what the longer one did: refused, or
                             # the same events up to where that one stopped (its layout seen)
                             continue
-                        new, r = push(state, body.id, direction, dist, blade=blade,
-                                      start=start)
+                        # (after a longer push that was not refused, the blade goes in)
+                        new, r = push_from(state, _UNIT[direction], dist, blade, start,
+                                           placed=far is not None)
                         far = r
                         if r.refused or not r.moved:
                             continue
@@ -96,9 +104,10 @@ def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 2
                             continue
                         seen.add(k)
                         step = path + [OraclePush(body.id, direction, dist)]
-                        if visible_fraction(new) >= success:
+                        now = changed.union(state._index[m] for m in r.moved)
+                        if view.fraction(new, now) >= success:
                             return step
-                        nxt.append((new, step, k))
+                        nxt.append((new, step, k, now))
         frontier = nxt
         if not frontier:
             return None
