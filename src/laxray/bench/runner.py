@@ -203,6 +203,7 @@ def run(tasks: Sequence[Task], store: ResultStore, workers: int = 1, backend: st
     if workers <= 1:
         n = 0
         try:
+            warm_kernels()
             for t in todo:
                 try:
                     rec = run_task(t)
@@ -226,16 +227,37 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def warm_kernels() -> None:
+    """Load (or compile) the compiled kernels that searches call, so that no episode's decision
+    times include it: a short search on a small scene and a short plan on it (the planner the
+    policies imagine pushes with, and the oracle, call kernels the first decisions may not)."""
+    from ..search import search
+    from ..sim.generate import generate_scene
+    from ..sim.planner import plan
+
+    scene = generate_scene(4, 0)
+    search(scene, "endgame", max_steps=1)
+    plan(scene, budget=200)
+
+
+def _start_worker(warm: bool) -> None:
+    _ignore_interrupts()
+    if warm:
+        warm_kernels()
+
+
 @contextlib.contextmanager
-def worker_pool(workers: int, spawn: bool = False) -> Iterator[ProcessPoolExecutor]:
+def worker_pool(workers: int, spawn: bool = False,
+                warm: bool = False) -> Iterator[ProcessPoolExecutor]:
     """A local process pool that Ctrl-C (or any failure) stops at once: its workers ignore
     SIGINT and are terminated when the block raises, so no worker prints a traceback and
     nothing waits for queued work. ``spawn``: start the workers as fresh interpreters instead
-    of forks (an OpenGL context, such as the MuJoCo renderer's, does not survive a fork)."""
+    of forks (an OpenGL context, such as the MuJoCo renderer's, does not survive a fork).
+    ``warm``: each worker first runs :func:`warm_kernels`."""
     import multiprocessing
 
     context = multiprocessing.get_context("spawn") if spawn else None
-    ex = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts,
+    ex = ProcessPoolExecutor(max_workers=workers, initializer=_start_worker, initargs=(warm,),
                              mp_context=context)
     try:
         yield ex
@@ -249,7 +271,8 @@ def _run_pool(todo: list[Task], store: ResultStore, workers: int,
               progress: Callable[[dict[str, Any]], None] | None) -> int:
     # a world with a renderer of its own (MuJoCo's GL context) needs fresh worker processes
     spawn = any(t.world for t in todo)
-    with worker_pool(workers, spawn) as ex:  # an interrupt or a failure stops the workers
+    # (each worker loads the kernels before its first episode: decision times leave it out)
+    with worker_pool(workers, spawn, warm=True) as ex:  # an interrupt or a failure stops them
         return _drive_pool(ex, todo, store, workers, progress)
 
 
