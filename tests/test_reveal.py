@@ -183,6 +183,23 @@ def test_the_sweep_option_packs_the_row_short_of_the_wall():
     assert set(r.moved) == {1, 2} and r.stopped_by == "completed"
 
 
+def test_a_sweep_margin_keeps_that_much_more_from_the_wall():
+    obs = render(touching_pair()).without_truth()
+
+    def sweep(**kw):
+        return next(a for a in push_options(obs, sweep=True, **kw)
+                    if a.shifts and a.label == 1 and a.direction == "right")
+
+    a, b = sweep(), sweep(sweep_margin=0.03)
+    assert b.distance == pytest.approx(a.distance - 0.03)
+    assert b.shifts == pytest.approx([m - 0.03 for m in a.shifts])
+    # REVEAL passes its own on to its push set
+    views = body_views(obs)
+    far = [max(a.distance for a in Reveal(sweep=True, sweep_margin=m).options(obs, views)
+               if a.shifts and a.label == 1 and a.direction == "right") for m in (0.0, 0.03)]
+    assert far[1] == pytest.approx(far[0] - 0.03)
+
+
 def test_variants_run():
     scene = generate_scene(4, 21)
     for kw in ({"sweep": True, "collisions": True}, {"memory": False, "fractions": (1.0, 0.5)},

@@ -103,7 +103,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  extra: tuple[np.ndarray, np.ndarray] | None = None,
                  blade_pad: float = 0.0, edge_margin: float = 0.0,
                  edge_pad: float = 0.0, wall_clearance: float | None = None,
-                 back: str = "width") -> list[Action]:
+                 back: str = "width", sweep_margin: float = 0.0) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -151,6 +151,10 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         Also offer, for every body and direction, the push all the way: the blade goes on
         until the row it pushes (every seen body met in turn) is packed against the wall, or
         the row meets the target.
+    sweep_margin : float
+        What such a push keeps from the wall beyond a blade's width, metres: the gaps seen
+        between the row's bodies may be narrower than they look (their unseen sides), and the
+        row would then end packed against the wall.
 
     extra : tuple of numpy.ndarray, optional
         Further obstacle points ``(n, 3)`` and their owners (a visible body's label, or a
@@ -221,7 +225,7 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                 continue
             if sweep:
                 a = _sweep(v, direction, xs, y_tip, pts, owner, by_label, hw, clearance,
-                           min_distance, blade.thickness + 2 * clearance, pad)
+                           min_distance, blade.thickness + 2 * clearance + sweep_margin, pad)
                 if a is not None:
                     out.append(a)
             group = [v.label]

@@ -141,7 +141,7 @@ class Reveal(Policy):
         Metres by which the target may lie behind the predicted surface and still be seen.
     discount : float
         Weight of a reveal one push later against one now, in (0, 1].
-    chains, fractions, insertions, sweep, wall_margin
+    chains, fractions, insertions, sweep, wall_margin, sweep_margin
         Passed to :func:`~laxray.policy.options.push_options` (``chains=False`` plans one body
         per push, as the paper does; ``fractions=(1.0, 0.5)`` also offers every push at half
         its length; ``insertions=(0.5,)`` one blade depth, the paper's centre depth).
@@ -311,7 +311,7 @@ class Reveal(Policy):
                  fractions: tuple[float, ...] = (1.0,),
                  insertions: tuple[float, ...] = (0.75, 0.5, 0.2), memory: bool = True,
                  collisions: bool = False, solid_sweep: bool = False,
-                 sweep: bool = False, wall_margin: float = 0.02,
+                 sweep: bool = False, wall_margin: float = 0.02, sweep_margin: float = 0.0,
                  last_resort: bool = True, risk: float = 2.0, risk_top: int = 6,
                  memory_slack: int = 0, plate: bool = False, chain_hold: float | None = None,
                  chain_apart: str = "drop", turn_step: bool = True,
@@ -413,6 +413,7 @@ class Reveal(Policy):
         self.collisions = collisions
         self.solid_sweep = bool(solid_sweep)
         self.sweep = sweep
+        self.sweep_margin = float(sweep_margin)
         self.wall_margin = float(wall_margin)
         self.last_resort = last_resort
         self.name = "reveal" if horizon == 2 else f"reveal-{self.horizon}"
@@ -629,7 +630,8 @@ class Reveal(Policy):
                             hold=self.chain_hold, apart=self.chain_apart,
                             extra=self._remembered_points(obs, views), blade_pad=self.blade_pad,
                             edge_margin=self.edge_margin, edge_pad=self.edge_pad,
-                            wall_clearance=wall_clearance, back=back, **extra)
+                            wall_clearance=wall_clearance, back=back,
+                            sweep_margin=self.sweep_margin, **extra)
 
     def _remembered_points(self, obs: Observation, views: list[BodyView],
                            ) -> tuple[np.ndarray, np.ndarray] | None:
