@@ -137,12 +137,13 @@ def test_perception_and_policy_never_import_a_world_or_a_door(layer):
 def test_the_planners_model_is_no_world():
     for name in MODEL:
         assert GRAPH[name] <= MODEL | {"laxray.geometry", "laxray.scene", "laxray.render",
-                                       "laxray.camera"}, f"{name} imports {GRAPH[name]}"
+                                       "laxray.camera", "laxray.target_view"}, \
+            f"{name} imports {GRAPH[name]}"
 
 
 def test_the_ground_floor_imports_nothing_above_it():
     floor = ("laxray.geometry", "laxray.scene", "laxray.camera", "laxray.render",
-             "laxray.observation", "laxray.motion")
+             "laxray.target_view", "laxray.observation", "laxray.motion")
     for name in floor:
         assert GRAPH[name] <= set(floor), f"{name} imports {GRAPH[name] - set(floor)}"
 
