@@ -258,6 +258,70 @@ def _render_bodies(depth, seg, rgb, o, rot, w2c, fx, fy, cx, cy, verts, nverts, 
 
 
 @nb.njit(cache=True)
+def _target_rays(o, rot, w2c, fx, fy, cx, cy, width, height, verts, nv, radius, top):
+    """Pixels ``(u, v)`` the target covers, each ray's direction and where it meets the
+    target (what :func:`_target_visibility` walks)."""
+    u0, u1, v0, v1 = _pixel_box(o, w2c, fx, fy, cx, cy, width, height, verts, nv, radius, top)
+    cap = max(0, u1 - u0) * max(0, v1 - v0)
+    pu = np.empty(cap, dtype=np.int64)
+    pv = np.empty(cap, dtype=np.int64)
+    lam = np.empty(cap)
+    d = np.empty((cap, 3))
+    m = 0
+    for v in range(v0, v1):
+        b = (v - cy) / fy
+        for u in range(u0, u1):
+            a = (u - cx) / fx
+            dx, dy, dz = _ray(rot, a, b)
+            t, _, _, _ = _hit(o, dx, dy, dz, verts, nv, radius, top)
+            if t == np.inf:
+                continue
+            pu[m] = u
+            pv[m] = v
+            lam[m] = t
+            d[m, 0] = dx
+            d[m, 1] = dy
+            d[m, 2] = dz
+            m += 1
+    return pu[:m], pv[:m], lam[:m], d[:m]
+
+
+@nb.njit(cache=True)
+def _visible_rays(o, w2c, fx, fy, cx, cy, width, height, pu, pv, lam, d, verts, nverts, radii,
+                   heights, rows, still):
+    """Rays that no body of ``rows`` meets before the target, among those where ``still`` (the
+    count of the other bodies that hide the ray) is 0."""
+    boxes = np.empty((rows.shape[0], 4), dtype=np.int64)
+    for i in range(rows.shape[0]):
+        k = rows[i]
+        u0, u1, v0, v1 = _pixel_box(o, w2c, fx, fy, cx, cy, width, height, verts[k],
+                                    nverts[k], radii[k], heights[k])
+        boxes[i, 0] = u0
+        boxes[i, 1] = u1
+        boxes[i, 2] = v0
+        boxes[i, 3] = v1
+    visible = 0
+    for p in range(pu.shape[0]):
+        if still[p] > 0:
+            continue
+        u = pu[p]
+        v = pv[p]
+        seen = True
+        for i in range(rows.shape[0]):
+            if not (boxes[i, 0] <= u < boxes[i, 1] and boxes[i, 2] <= v < boxes[i, 3]):
+                continue
+            k = rows[i]
+            t, _, _, _ = _hit(o, d[p, 0], d[p, 1], d[p, 2], verts[k], nverts[k], radii[k],
+                              heights[k])
+            if t < lam[p]:
+                seen = False
+                break
+        if seen:
+            visible += 1
+    return visible
+
+
+@nb.njit(cache=True)
 def _target_visibility(o, rot, w2c, fx, fy, cx, cy, width, height, verts, nverts, radii,
                        heights, target):
     """Visible and amodal pixel counts of body ``target`` (the shelf never hides a body)."""
@@ -271,30 +335,12 @@ def _target_visibility(o, rot, w2c, fx, fy, cx, cy, width, height, verts, nverts
                 and v0 < boxes[k, 3]:
             near[m] = k
             m += 1
-    visible = 0
-    total = 0
-    for v in range(v0, v1):
-        b = (v - cy) / fy
-        for u in range(u0, u1):
-            a = (u - cx) / fx
-            dx, dy, dz = _ray(rot, a, b)
-            lam, _, _, _ = _hit(o, dx, dy, dz, verts[target], nverts[target], radii[target],
-                                heights[target])
-            if lam == math.inf:
-                continue
-            total += 1
-            seen = True
-            for i in range(m):
-                k = near[i]
-                if not (boxes[k, 0] <= u < boxes[k, 1] and boxes[k, 2] <= v < boxes[k, 3]):
-                    continue
-                lk, _, _, _ = _hit(o, dx, dy, dz, verts[k], nverts[k], radii[k], heights[k])
-                if lk < lam:
-                    seen = False
-                    break
-            if seen:
-                visible += 1
-    return visible, total
+    pu, pv, lam, d = _target_rays(o, rot, w2c, fx, fy, cx, cy, width, height, verts[target],
+                                  nverts[target], radii[target], heights[target])
+    still = np.zeros(pu.shape[0], dtype=np.int64)
+    visible = _visible_rays(o, w2c, fx, fy, cx, cy, width, height, pu, pv, lam, d, verts,
+                            nverts, radii, heights, near[:m], still)
+    return visible, pu.shape[0]
 
 
 def _shelf_rgb(face: np.ndarray, shade: np.ndarray) -> np.ndarray:

@@ -3,8 +3,8 @@
 A planner asks the visible fraction of every scene a push leaves, and a push moves a few bodies
 of many. :class:`TargetView` casts the target's rays once (the target never moves) and records
 which of them each body of a first scene hides; the fraction of a later scene then needs the
-rays of the bodies that moved since, alone. Every ray and every hit is computed as
-:func:`laxray.render.target_pixels` computes it, so the fractions are the same to the bit.
+rays of the bodies that moved since, alone. The rays are cast and tested with the kernels
+:func:`laxray.render.target_pixels` counts with, so the fractions are the same to the bit.
 """
 
 from __future__ import annotations
@@ -14,37 +14,8 @@ from collections.abc import Iterable
 import numba as nb
 import numpy as np
 
-from .render import _hit, _pixel_box, _ray
+from .render import _hit, _pixel_box, _target_rays, _visible_rays
 from .scene import Scene
-
-
-@nb.njit(cache=True)
-def _target_rays(o, rot, w2c, fx, fy, cx, cy, width, height, verts, nv, radius, top):
-    """Pixels ``(u, v)`` the target covers, each ray's direction and where it meets the
-    target (as :func:`laxray.render._target_visibility` walks them)."""
-    u0, u1, v0, v1 = _pixel_box(o, w2c, fx, fy, cx, cy, width, height, verts, nv, radius, top)
-    cap = max(0, u1 - u0) * max(0, v1 - v0)
-    pu = np.empty(cap, dtype=np.int64)
-    pv = np.empty(cap, dtype=np.int64)
-    lam = np.empty(cap)
-    d = np.empty((cap, 3))
-    m = 0
-    for v in range(v0, v1):
-        b = (v - cy) / fy
-        for u in range(u0, u1):
-            a = (u - cx) / fx
-            dx, dy, dz = _ray(rot, a, b)
-            t, _, _, _ = _hit(o, dx, dy, dz, verts, nv, radius, top)
-            if t == np.inf:
-                continue
-            pu[m] = u
-            pv[m] = v
-            lam[m] = t
-            d[m, 0] = dx
-            d[m, 1] = dy
-            d[m, 2] = dz
-            m += 1
-    return pu[:m], pv[:m], lam[:m], d[:m]
 
 
 @nb.njit(cache=True)
@@ -67,41 +38,6 @@ def _hidden(o, w2c, fx, fy, cx, cy, width, height, pu, pv, lam, d, verts, nverts
             if t < lam[p]:
                 out[i, p] = True
     return out
-
-
-@nb.njit(cache=True)
-def _visible(o, w2c, fx, fy, cx, cy, width, height, pu, pv, lam, d, verts, nverts, radii,
-             heights, rows, still):
-    """Rays that no body of ``rows`` meets before the target, among those where ``still`` (the
-    count of the other bodies that hide the ray) is 0."""
-    boxes = np.empty((rows.shape[0], 4), dtype=np.int64)
-    for i in range(rows.shape[0]):
-        k = rows[i]
-        u0, u1, v0, v1 = _pixel_box(o, w2c, fx, fy, cx, cy, width, height, verts[k],
-                                    nverts[k], radii[k], heights[k])
-        boxes[i, 0] = u0
-        boxes[i, 1] = u1
-        boxes[i, 2] = v0
-        boxes[i, 3] = v1
-    visible = 0
-    for p in range(pu.shape[0]):
-        if still[p] > 0:
-            continue
-        u = pu[p]
-        v = pv[p]
-        seen = True
-        for i in range(rows.shape[0]):
-            if not (boxes[i, 0] <= u < boxes[i, 1] and boxes[i, 2] <= v < boxes[i, 3]):
-                continue
-            k = rows[i]
-            t, _, _, _ = _hit(o, d[p, 0], d[p, 1], d[p, 2], verts[k], nverts[k], radii[k],
-                              heights[k])
-            if t < lam[p]:
-                seen = False
-                break
-        if seen:
-            visible += 1
-    return visible
 
 
 class TargetView:
@@ -146,8 +82,8 @@ class TargetView:
             return int(np.count_nonzero(self._count == 0))
         still = self._count - self._hidden[rows].sum(axis=0, dtype=np.int64)
         pk = scene.packed
-        return int(_visible(*self._cam, *self._rays, pk.verts, pk.nverts, pk.radii, pk.heights,
-                            rows, still))
+        return int(_visible_rays(*self._cam, *self._rays, pk.verts, pk.nverts, pk.radii, pk.heights,
+                                 rows, still))
 
     def fraction(self, scene: Scene, moved: Iterable[int] = ()) -> float:
         """:func:`laxray.render.visible_fraction` of ``scene`` (as :meth:`visible`)."""
