@@ -10,6 +10,7 @@ resumed by the same command.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import platform
 import signal
@@ -227,10 +228,12 @@ def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+@functools.cache
 def warm_kernels() -> None:
     """Load (or compile) the compiled kernels that searches call, so that no episode's decision
     times include it: a short search on a small scene and a short plan on it (the planner the
-    policies imagine pushes with, and the oracle, call kernels the first decisions may not)."""
+    policies imagine pushes with, and the oracle, call kernels the first decisions may not).
+    Once per process: later calls return at once."""
     from ..search import search
     from ..sim.generate import generate_scene
     from ..sim.planner import plan

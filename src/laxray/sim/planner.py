@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..scene import Body, Scene
 from ..target_view import TargetView
 from .physics import Blade, default_start, direction_vector, push_from
@@ -26,8 +28,13 @@ class OraclePush:
     distance: float
 
 
-_DIRECTIONS = tuple((d, direction_vector(d)) for d in ("left", "right"))
-_UNIT = {d: (float(v[0]), float(v[1])) for d, v in _DIRECTIONS}
+def _direction(name: str) -> tuple[str, np.ndarray, tuple[float, float]]:
+    v = direction_vector(name)
+    return name, v, (float(v[0]), float(v[1]))
+
+
+#: Each push direction with its unit vector, as an array and as the pair push_from takes.
+_DIRECTIONS = (_direction("left"), _direction("right"))
 
 
 def _key(scene: Scene) -> tuple:
@@ -80,7 +87,7 @@ def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 2
         nxt = []
         for state, path, key, changed in frontier:
             for body in state.occluders:
-                for direction, dvec in _DIRECTIONS:
+                for direction, dvec, unit in _DIRECTIONS:
                     # the blade's start does not depend on the distance
                     start = default_start(state, body.id, dvec, blade)
                     far = None
@@ -94,7 +101,7 @@ def plan(scene: Scene, success: float = 0.9, max_depth: int = 4, budget: int = 2
                             # the same events up to where that one stopped (its layout seen)
                             continue
                         # (after a longer push that was not refused, the blade goes in)
-                        new, r = push_from(state, _UNIT[direction], dist, blade, start,
+                        new, r = push_from(state, unit, dist, blade, start,
                                            placed=far is not None)
                         far = r
                         if r.refused or not r.moved:
