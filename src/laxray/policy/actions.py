@@ -71,6 +71,10 @@ class Action:
     shifts : tuple of float
         Planned move of each body, the pushed one first then ``group``'s (unsigned); empty
         when they all move ``distance - approach``.
+    carried : int
+        How many of ``group``'s last labels are bodies the blade's plate (which runs from the
+        open front to the tip) sweeps along in front of the pushed one, rather than bodies
+        of the row it pushes (:func:`~laxray.policy.options.push_options`' ``carry``).
     """
 
     label: int
@@ -80,6 +84,7 @@ class Action:
     approach: float = 0.0
     group: tuple[int, ...] = ()
     shifts: tuple[float, ...] = ()
+    carried: int = 0
 
     @property
     def body_shift(self) -> float:
@@ -109,6 +114,8 @@ class Action:
             out["group"] = [int(g) for g in self.group]
         if self.shifts:
             out["shifts"] = [float(v) for v in self.shifts]
+        if self.carried:
+            out["carried"] = int(self.carried)
         return out
 
     @classmethod
@@ -117,7 +124,7 @@ class Action:
         return cls(int(d["label"]), d["direction"], float(d["distance"]),
                    (float(d["start"][0]), float(d["start"][1])), float(d.get("approach", 0.0)),
                    tuple(int(g) for g in d.get("group", ())),
-                   tuple(float(v) for v in d.get("shifts", ())))
+                   tuple(float(v) for v in d.get("shifts", ())), int(d.get("carried", 0)))
 
 
 @dataclass(frozen=True, eq=False)

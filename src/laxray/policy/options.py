@@ -103,7 +103,8 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                  extra: tuple[np.ndarray, np.ndarray] | None = None,
                  blade_pad: float = 0.0, edge_margin: float = 0.0,
                  edge_pad: float = 0.0, wall_clearance: float | None = None,
-                 back: str = "width", sweep_margin: float = 0.0) -> list[Action]:
+                 back: str = "width", sweep_margin: float = 0.0,
+                 carry: bool = False) -> list[Action]:
     """Every feasible push of a visible body, alone or with the bodies it touches.
 
     Parameters
@@ -181,6 +182,14 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
         point: a seen point behind that, such as the face of a target the body stands
         against, does not stop it; what the unseen back then meets is left to whoever judges
         the push on whole scenes).
+    carry : bool
+        Plan what the blade's plate sweeps along: the plate runs from the open front to its
+        tip, so a seen body standing in front of the tip's depth, on the side the push goes,
+        is carried from where the plate meets it (in both worlds). Such bodies are added to
+        ``action.group`` (counted by ``action.carried``) with the move the plate gives them,
+        and a push whose carried body would come within ``wall_margin`` of the wall or meet
+        another seen body is shortened to stop there. False: the predictions move only the
+        bodies of the pushed row.
 
     Returns
     -------
@@ -278,7 +287,52 @@ def push_options(obs: Observation, views: list[BodyView] | None = None,
                     out.append(Action(v.label, direction, travel, (float(xs), float(y_tip)),
                                       clearance + cut_closing + pad,
                                       tuple(group[1:cut])))
+    if carry:
+        out = [c for a in out
+               if (c := _carry(a, views, pts, owner, hw, t2, clearance, wall_margin, wall_clear,
+                               min_distance)) is not None]
     return out
+
+
+def _carry(a: Action, views: list[BodyView], pts: np.ndarray, owner: np.ndarray, hw: float,
+           t2: float, clearance: float, wall_margin: float, wall_clear: float,
+           min_distance: float) -> Action | None:
+    """``a`` with the seen bodies its blade's plate sweeps along added to its group (and
+    shortened where one of them would meet a wall's margin or another body), or None when
+    what is left moves the pushed body less than ``min_distance``."""
+    xs, y_tip = a.start
+    members = {a.label, *a.group}
+    right = a.direction == "right"
+    met = []
+    for c in views:
+        if c.label in members or c.y_front >= y_tip - 1e-3:
+            continue
+        gap = c.x_min - (xs + t2) if right else (xs - t2) - c.x_max
+        if -1e-3 <= gap < a.distance:
+            met.append((gap, c))
+    if not met:
+        return a
+    met.sort(key=lambda gc: gc[0])
+    travel, carried = a.distance, []
+    for gap, c in met:
+        if gap >= travel - 1e-4:
+            break
+        ahead, _ = _nearest_ahead(pts, owner, c, a.direction, members | {c.label}, clearance)
+        wall = (hw - c.x_max) if right else (c.x_min + hw)
+        room = max(min(ahead - clearance, wall - wall_margin - wall_clear), 0.0)
+        travel = min(travel, max(gap, 0.0) + room)
+        carried.append((gap, c))
+    carried = [(g, c) for g, c in carried if g < travel - 1e-4]
+    cut = a.distance - travel
+    moves = [max(abs(d) - cut, 0.0) for _, d in a.planned_moves]
+    if moves[0] < min_distance:
+        return None
+    if not carried:
+        return Action(a.label, a.direction, travel, a.start, a.approach, a.group,
+                      tuple(moves) if a.shifts else ())
+    return Action(a.label, a.direction, travel, a.start, a.approach,
+                  (*a.group, *(c.label for _, c in carried)),
+                  (*moves, *(travel - max(g, 0.0) for g, _ in carried)), len(carried))
 
 
 def _plate_room(pts: np.ndarray, owner: np.ndarray, group: set[int], direction: str,

@@ -150,6 +150,11 @@ class Reveal(Policy):
     plate : bool
         Shorten pushes so the blade's plate stops short of the seen bodies it would sweep
         along (:func:`~laxray.policy.options.push_options`).
+    carry : bool
+        Predict what the blade's plate sweeps along: the seen bodies in front of the blade's
+        tip on the side a push goes move with it from where the plate meets them, and a push
+        that would take one of them into the wall's margin or another body is shortened
+        (``push_options``' ``carry``; off: an option under trial).
     chain_hold : float, optional
         Plan a chain only where it holds together: the ``hold`` of
         :func:`~laxray.policy.options.push_options` (0.5: the next body's seen centre within
@@ -329,7 +334,8 @@ class Reveal(Policy):
                  pose_model: PoseModel | str | os.PathLike | None = None,
                  risk_model: RiskModel | str | os.PathLike | None = None,
                  shown: float = 0.0,
-                 shown_model: RiskModel | str | os.PathLike | None = None) -> None:
+                 shown_model: RiskModel | str | os.PathLike | None = None,
+                 carry: bool = False) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
         if beam < 1:
@@ -362,6 +368,7 @@ class Reveal(Policy):
         self.memory = memory
         self.memory_slack = int(memory_slack)
         self.plate = bool(plate)
+        self.carry = bool(carry)
         self.chain_hold = None if chain_hold is None else float(chain_hold)
         if chain_apart not in ("drop", "leave"):
             raise ValueError(f"chain_apart must be 'drop' or 'leave', got {chain_apart!r}")
@@ -626,7 +633,7 @@ class Reveal(Policy):
                             insertions=self.insertions if insertions is None else insertions,
                             sweep=self.sweep if sweep is None else sweep,
                             wall_margin=self.wall_margin if wall_margin is None else wall_margin,
-                            plate=self.plate,
+                            plate=self.plate, carry=self.carry,
                             hold=self.chain_hold, apart=self.chain_apart,
                             extra=self._remembered_points(obs, views), blade_pad=self.blade_pad,
                             edge_margin=self.edge_margin, edge_pad=self.edge_pad,

@@ -129,8 +129,8 @@ def push_features(obs: Observation, table: PoseTable, poses: np.ndarray,
             closed = _lanes_blocked(open_lanes, a, by)
             walled = closed if gap < WALL_ROW else 0.0
         rows.append([v, r, soft, best_v - v, best_r - r, hit_seen, hit_guess, gap, a.distance,
-                     len(a.group), shallow, math.log1p(len(poses)), visible_now, body.y_front,
-                     body.width, len(views), closed, walled])
+                     len(a.group) - a.carried, shallow, math.log1p(len(poses)), visible_now,
+                     body.y_front, body.width, len(views), closed, walled])
     return np.asarray(rows, dtype=float).reshape(len(rows), len(FEATURES))
 
 
