@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 from conftest import box, make_scene
 
 from laxray import push, render
@@ -99,3 +100,65 @@ def test_reveal_with_stops_offers_no_push_into_a_known_stop():
     again.reset()
     again.restore_episode(json.loads(json.dumps(meta)), arrays)
     assert again._stops.stops == pol._stops.stops
+
+
+def _stopped_by_the_target():
+    """The first generated scene (6 occluders) with a push of REVEAL's that the hidden target
+    stops after the body has moved, the target still unseen: scene, policy, push, frames."""
+    from laxray import generate_scene
+    from laxray.policy.reveal import Reveal
+
+    for seed in range(100):
+        s = generate_scene(6, seed)
+        obs = render(s).without_truth()
+        pol = Reveal(stop_poses=True)
+        pol.reset()
+        views = body_views(obs)
+        for a in pol.options(obs, views):
+            s2, r = push(s, None, a.direction, a.distance, start=a.start)
+            obs2 = render(s2).without_truth()
+            if (r.stopped_by == "target" and a.label in r.moved and r.distance < a.distance - 0.03
+                    and not obs2.target_mask.any()):
+                return s, pol, a, (obs, views), obs2
+    raise AssertionError("no such push in 100 scenes")
+
+
+def test_a_stop_narrows_the_poses_to_those_beside_the_stopped_body():
+    """After a push into the hidden target (``stop_poses``), the poses left are some of those
+    the view leaves open, the true pose's neighbours among them."""
+    from laxray.policy.reveal import Reveal
+    from laxray.policy.stops import grid_step
+
+    s, pol, a, (obs, views), obs2 = _stopped_by_the_target()
+    pol.surviving(obs, views)
+    pol.remember(a, views)
+    views2, _ = pol.feasible(obs2)
+    assert pol._stop_leads.leads
+    table, narrowed = pol.surviving(obs2, views2)
+    plain = Reveal()
+    plain.reset()
+    plain.surviving(obs, views)
+    _, wide = plain.surviving(obs2, views2)
+    assert 0 < len(narrowed) < len(wide) and set(narrowed) <= set(wide)
+    # the open grid poses nearest the true one (within half a step each way) are kept
+    dx, dy = grid_step(table.poses)
+    tx, ty = s.target.position
+    near = np.flatnonzero((np.abs(table.poses[:, 0] - tx) <= dx / 2 + 1e-9)
+                          & (np.abs(table.poses[:, 1] - ty) <= dy / 2 + 1e-9))
+    open_near = np.intersect1d(near, wide)
+    assert len(open_near) and set(open_near) <= set(narrowed)
+
+
+def test_the_stop_poses_state_survives_its_json_form():
+    from laxray.policy.reveal import Reveal
+
+    _, pol, a, (obs, views), obs2 = _stopped_by_the_target()
+    pol.surviving(obs, views)
+    pol.remember(a, views)
+    views2, _ = pol.feasible(obs2)
+    meta, arrays = pol.episode_state()
+    back = Reveal(stop_poses=True)
+    back.reset()
+    back.restore_episode(json.loads(json.dumps(meta)), arrays)
+    assert back._stop_leads.leads == pol._stop_leads.leads
+    assert np.array_equal(back.surviving(obs2, views2)[1], pol.surviving(obs2, views2)[1])

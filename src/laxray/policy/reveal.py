@@ -99,6 +99,7 @@ from .pose_model import PoseModel, shipped_pose_model
 from .pose_prior import pose_weights
 from .risk import RiskModel, push_features, shipped_risk_model, shipped_shown_model
 from .solid import Columns, floor_points, inside_seen
+from .stops import StopMemory, grid_step, standing, touching_poses
 from .sweeps import _collisions, push_sweep
 
 
@@ -155,6 +156,14 @@ class Reveal(Policy):
         tip on the side a push goes move with it from where the plate meets them, and a push
         that would take one of them into the wall's margin or another body is shortened
         (``push_options``' ``carry``; off: an option under trial).
+    stop_poses : bool
+        Read a push left clearly short of its plan as met by the hidden target: while the
+        bodies it stopped stand where they stopped, and while none of the target is seen, the
+        poses are narrowed to those touching one of them (or the blade's plate) on the side it
+        went (:func:`~laxray.policy.stops.touching_poses`), unless
+        none of them is left open (a hidden body, or the blade meeting the body later than
+        planned, stops a push too; the views then rule those poses out, and all are used
+        again). Off: an option under trial.
     chain_hold : float, optional
         Plan a chain only where it holds together: the ``hold`` of
         :func:`~laxray.policy.options.push_options` (0.5: the next body's seen centre within
@@ -335,7 +344,7 @@ class Reveal(Policy):
                  risk_model: RiskModel | str | os.PathLike | None = None,
                  shown: float = 0.0,
                  shown_model: RiskModel | str | os.PathLike | None = None,
-                 carry: bool = False) -> None:
+                 carry: bool = False, stop_poses: bool = False) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
         if beam < 1:
@@ -369,6 +378,7 @@ class Reveal(Policy):
         self.memory_slack = int(memory_slack)
         self.plate = bool(plate)
         self.carry = bool(carry)
+        self.stop_poses = bool(stop_poses)
         self.chain_hold = None if chain_hold is None else float(chain_hold)
         if chain_apart not in ("drop", "leave"):
             raise ValueError(f"chain_apart must be 'drop' or 'leave', got {chain_apart!r}")
@@ -453,6 +463,7 @@ class Reveal(Policy):
         """Start a new episode."""
         super().reset(perception)
         self._alive: np.ndarray | None = None
+        self._stop_leads = StopMemory() if self.stop_poses else None
         self._memory.reset()
         self._columns: dict[int, tuple[Observation, Columns]] = {}  # frame id: its columns
         self._experience.reset()
@@ -500,6 +511,8 @@ class Reveal(Policy):
             meta["barred"] = sorted(int(b) for b in self._barred)
         if self._fruitless_run:
             meta["fruitless_run"] = int(self._fruitless_run)
+        if self._stop_leads is not None:
+            meta["stop_leads"] = self._stop_leads.state()
         return meta, arrays
 
     def restore_episode(self, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> None:
@@ -518,6 +531,8 @@ class Reveal(Policy):
                            Action.from_dict(meta["fruit_push"]))
         self._barred = {int(b) for b in meta.get("barred", [])}
         self._fruitless_run = int(meta.get("fruitless_run", 0))
+        if self._stop_leads is not None:
+            self._stop_leads.restore(meta.get("stop_leads", {}))
 
     def feasible(self, obs: Observation) -> tuple[list[BodyView], list[Action]]:
         """:meth:`Policy.feasible`, after taking the frame into the background memory (with
@@ -530,12 +545,16 @@ class Reveal(Policy):
             behind = self._memory.observe(obs, swept, pushed)
             self._swept = None
             self._behind = (obs, behind)
+        if self._stop_leads is not None:
+            self._stop_leads.after(body_views(obs))
         return super().feasible(obs)
 
     def remember(self, action: Action, views: list[BodyView]) -> None:
         """:meth:`Policy.remember`, and what the push will sweep (for the background memory)
         and the frame it is made from (for the experience)."""
         super().remember(action, views)
+        if self._stop_leads is not None:
+            self._stop_leads.before(action, views)
         if self.break_loops and self._state is not None:
             self._states.append((*self._state, action))
             self._state = None
@@ -696,6 +715,16 @@ class Reveal(Policy):
             if not alive.any():  # the views contradict each other: trust the latest
                 alive = keep
         self._alive = alive
+        if (self._stop_leads is not None and self._stop_leads.leads and alive.any()
+                and not np.any(obs.target_mask)):  # once seen, the view places the target
+            leads = standing(self._stop_leads.leads,
+                             body_views(obs) if views is None else views)
+            if leads:
+                which = np.flatnonzero(alive)
+                near = touching_poses(table.poses[which], obs.target_size, leads,
+                                      grid_step(table.poses))
+                if near.any():
+                    return table, which[near].astype(np.int64)
         return table, np.flatnonzero(alive).astype(np.int64)
 
     def _scored(self, obs: Observation, table: PoseTable, poses: np.ndarray,

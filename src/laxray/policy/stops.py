@@ -15,12 +15,16 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from .actions import Action, BodyView
 
 #: How near (m) a body's seen centre and nearest depth must be to where a body stopped for it
 #: to be taken as that body, still standing there.
 NEAR_X = 0.012
 NEAR_Y = 0.015
+#: How deep (a multiple of its seen width) a stopped body is taken to reach back.
+DEPTH_FACTOR = 1.3
 
 
 class StopMemory:
@@ -48,6 +52,12 @@ class StopMemory:
         #: (direction, seen centre x, y_front, blade depth or None) per stopped body; the
         #: blade depth (the tip's y) where the body was the one the blade pushed
         self.stops: list[tuple[str, float, float, float | None]] = []
+        #: (direction, x, nearest depth, farthest depth, seen centre x and nearest depth of
+        #: the stopped body) per place where whatever stopped a push may stand: beside each
+        #: stopped body's leading side (back to its front plus :data:`DEPTH_FACTOR` times its
+        #: seen width), and beside the blade's plate, at the pushed body's trailing side,
+        #: from the open front to the blade's tip (:func:`touching_poses`)
+        self.leads: list[tuple[str, float, float, float, float, float]] = []
         self._movers: tuple[Action, list[tuple[int, float, float, float]]] | None = None
 
     def before(self, action: Action, views: list[BodyView]) -> None:
@@ -78,6 +88,13 @@ class StopMemory:
             if v is not None and moved[k] >= self.moved:
                 blade = float(action.start[1]) if k == 0 and movers[0][0] == action.label else None
                 self.stops.append((direction, _centre(v), v.y_front, blade))
+                right = direction == "right"
+                where = (_centre(v), v.y_front)
+                self.leads.append((direction, v.x_max if right else v.x_min, v.y_front,
+                                   v.y_front + DEPTH_FACTOR * max(v.width, 0.02), *where))
+                if blade is not None:  # the plate, against the body's trailing side
+                    self.leads.append((direction, v.x_min if right else v.x_max, 0.0,
+                                       blade, *where))
 
     def blocks(self, action: Action, views: list[BodyView]) -> bool:
         """Whether ``action`` would move a body that was stopped going its way, and still
@@ -106,12 +123,14 @@ class StopMemory:
             self._movers[0].to_dict(), [[int(m), float(d), float(x), float(y)]
                                         for m, d, x, y in self._movers[1]]]
         return {"stops": [[d, float(x), float(y), b] for d, x, y, b in self.stops],
+                "leads": [[d, *(float(v) for v in rest)] for d, *rest in self.leads],
                 "movers": movers}
 
     def restore(self, meta: dict[str, Any]) -> None:
         """Take up the state :meth:`state` wrote (missing keys: nothing kept)."""
         self.stops = [(str(d), float(x), float(y), None if b is None else float(b))
                       for d, x, y, b in meta.get("stops", [])]
+        self.leads = [(str(d), *(float(v) for v in rest)) for d, *rest in meta.get("leads", [])]
         movers = meta.get("movers")
         self._movers = None if movers is None else (
             Action.from_dict(movers[0]),
@@ -136,3 +155,46 @@ def _follow(views: list[BodyView], label: int, planned: float, cx: float, yf: fl
     same = [v for v in fits if v.label == label]
     pool = same or fits
     return min(pool, key=lambda v: abs(_centre(v) - cx)) if pool else None
+
+
+def standing(leads: list[tuple[str, float, float, float, float, float]],
+             views: list[BodyView]) -> list[tuple[str, float, float, float, float, float]]:
+    """The places of ``leads`` whose stopped body is still seen where it stopped (a body of
+    ``views`` with its seen centre and nearest depth within :data:`NEAR_X`, :data:`NEAR_Y`
+    of the stop's)."""
+    return [s for s in leads
+            if any(abs(_centre(v) - s[4]) < NEAR_X and abs(v.y_front - s[5]) < NEAR_Y
+                   for v in views)]
+
+
+def touching_poses(poses: np.ndarray, target_size: tuple[float, ...],
+                   leads: list[tuple[str, float, float, float, float, float]],
+                   step: tuple[float, float], slack: float = 0.015) -> np.ndarray:
+    """Which target poses ``(n, 3)`` (``x, y, yaw``) would have stopped a push at one of the
+    places of ``leads`` (:attr:`StopMemory.leads`): the target's side facing the place's
+    ``x`` within half a grid ``step`` ``(dx, dy)`` of it (and up to ``slack`` beyond it,
+    where a body's unseen back reaches further out), and its depth range meeting the
+    place's."""
+    hit = np.zeros(len(poses), bool)
+    if not len(poses) or not leads:
+        return hit
+    sx, sy = float(target_size[0]), float(target_size[1])
+    c, s = np.abs(np.cos(poses[:, 2])), np.abs(np.sin(poses[:, 2]))
+    hx, hy = 0.5 * (c * sx + s * sy), 0.5 * (s * sx + c * sy)
+    tx, ty = 0.5 * step[0] + 0.005, 0.5 * step[1]
+    for direction, x, y_lo, y_hi, _, _ in leads:
+        near = poses[:, 0] - hx - x if direction == "right" else x - (poses[:, 0] + hx)
+        across = (near >= -tx) & (near <= tx + slack)
+        band = (poses[:, 1] + hy + ty >= y_lo) & (poses[:, 1] - hy - ty <= y_hi)
+        hit |= across & band
+    return hit
+
+
+def grid_step(poses: np.ndarray) -> tuple[float, float]:
+    """The grid's steps ``(dx, dy)`` among the poses ``(n, 3)`` of the first pose's yaw."""
+    same = np.abs(poses[:, 2] - poses[0, 2]) < 1e-9
+    out = []
+    for k in (0, 1):
+        u = np.unique(np.round(poses[same, k], 6))
+        out.append(float(np.min(np.diff(u))) if len(u) > 1 else 0.0)
+    return out[0], out[1]
