@@ -224,7 +224,7 @@ def _same_push(result: dict, action) -> bool:
             and np.allclose(result["start"]["shelf"][:2], action.start, atol=1e-12))
 
 
-@pytest.mark.parametrize("policy", ["reveal", "endgame", "posterior", "uniform"])
+@pytest.mark.parametrize("policy", ["reveal", "endgame", "endgame-stops", "posterior", "uniform"])
 def test_the_state_file_carries_the_policys_memory(policy: str, tmp_path: Path) -> None:
     """A search planned one call at a time, the state through a file between calls, pushes as
     the same policy kept in one process does from the same frames."""

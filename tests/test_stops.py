@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from conftest import box, make_scene
 
 from laxray import push, render
@@ -162,3 +163,31 @@ def test_the_stop_poses_state_survives_its_json_form():
     back.restore_episode(json.loads(json.dumps(meta)), arrays)
     assert back._stop_leads.leads == pol._stop_leads.leads
     assert np.array_equal(back.surviving(obs2, views2)[1], pol.surviving(obs2, views2)[1])
+
+
+def test_with_stop_for_the_narrowing_ends_after_that_many_decisions():
+    from laxray.policy.reveal import Reveal
+
+    s, pol, a, (obs, views), obs2 = _stopped_by_the_target()
+    short = Reveal(stop_poses=True, stop_for=1)
+    for p in (pol, short):
+        p.reset()
+        p.surviving(obs, views)
+        p.remember(a, views)
+    narrowed = []
+    for p in (pol, short):
+        views2, _ = p.feasible(obs2)
+        narrowed.append(p.surviving(obs2, views2)[1])
+        assert p._stop_leads.since == 0
+    assert np.array_equal(narrowed[0], narrowed[1])
+    # a push made from there (one that moves nothing keeps the stopped bodies where they are)
+    nothing = Action(a.label, "left" if a.direction == "right" else "right", 0.01, a.start)
+    after = []
+    for p in (pol, short):
+        p.remember(nothing, views2)
+        views3, _ = p.feasible(obs2)
+        after.append(p.surviving(obs2, views3)[1])
+    assert np.array_equal(after[0], narrowed[0])  # as long as the bodies stand there
+    assert len(after[1]) > len(narrowed[1])  # one decision only
+    with pytest.raises(ValueError, match="stop_for"):
+        Reveal(stop_for=0)

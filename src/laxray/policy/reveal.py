@@ -164,6 +164,11 @@ class Reveal(Policy):
         none of them is left open (a hidden body, or the blade meeting the body later than
         planned, stops a push too; the views then rule those poses out, and all are used
         again). Off: an option under trial.
+    stop_for : int, optional
+        With ``stop_poses``: for how many decisions after the last stop the poses are narrowed
+        so (None: as long as the stopped bodies stand there). A stop by something else (a
+        body turning or dragging in a physical world) narrows them wrongly, and the poses
+        beside a stopped body may stay hidden behind it.
     chain_hold : float, optional
         Plan a chain only where it holds together: the ``hold`` of
         :func:`~laxray.policy.options.push_options` (0.5: the next body's seen centre within
@@ -344,7 +349,8 @@ class Reveal(Policy):
                  risk_model: RiskModel | str | os.PathLike | None = None,
                  shown: float = 0.0,
                  shown_model: RiskModel | str | os.PathLike | None = None,
-                 carry: bool = False, stop_poses: bool = False) -> None:
+                 carry: bool = False, stop_poses: bool = False,
+                 stop_for: int | None = None) -> None:
         if horizon < 1:
             raise ValueError(f"horizon must be at least 1, got {horizon}")
         if beam < 1:
@@ -379,6 +385,9 @@ class Reveal(Policy):
         self.plate = bool(plate)
         self.carry = bool(carry)
         self.stop_poses = bool(stop_poses)
+        if stop_for is not None and stop_for < 1:
+            raise ValueError(f"stop_for must be at least 1 or None, got {stop_for}")
+        self.stop_for = None if stop_for is None else int(stop_for)
         self.chain_hold = None if chain_hold is None else float(chain_hold)
         if chain_apart not in ("drop", "leave"):
             raise ValueError(f"chain_apart must be 'drop' or 'leave', got {chain_apart!r}")
@@ -716,7 +725,8 @@ class Reveal(Policy):
                 alive = keep
         self._alive = alive
         if (self._stop_leads is not None and self._stop_leads.leads and alive.any()
-                and not np.any(obs.target_mask)):  # once seen, the view places the target
+                and not np.any(obs.target_mask)  # once seen, the view places the target
+                and (self.stop_for is None or self._stop_leads.since < self.stop_for)):
             leads = standing(self._stop_leads.leads,
                              body_views(obs) if views is None else views)
             if leads:

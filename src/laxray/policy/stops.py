@@ -58,6 +58,8 @@ class StopMemory:
         #: seen width), and beside the blade's plate, at the pushed body's trailing side,
         #: from the open front to the blade's tip (:func:`touching_poses`)
         self.leads: list[tuple[str, float, float, float, float, float]] = []
+        #: Pushes made since the last stop was learned (or since the episode began).
+        self.since = 0
         self._movers: tuple[Action, list[tuple[int, float, float, float]]] | None = None
 
     def before(self, action: Action, views: list[BodyView]) -> None:
@@ -66,6 +68,7 @@ class StopMemory:
         movers = [(m, abs(d), _centre(by[m]), by[m].y_front)
                   for m, d in action.planned_moves if m in by]
         self._movers = (action, movers)
+        self.since += 1
 
     def after(self, views: list[BodyView]) -> None:
         """Learn from the frame after the push noted by :meth:`before`: when the pushed body
@@ -88,6 +91,7 @@ class StopMemory:
             if v is not None and moved[k] >= self.moved:
                 blade = float(action.start[1]) if k == 0 and movers[0][0] == action.label else None
                 self.stops.append((direction, _centre(v), v.y_front, blade))
+                self.since = 0
                 right = direction == "right"
                 where = (_centre(v), v.y_front)
                 self.leads.append((direction, v.x_max if right else v.x_min, v.y_front,
@@ -124,6 +128,7 @@ class StopMemory:
                                         for m, d, x, y in self._movers[1]]]
         return {"stops": [[d, float(x), float(y), b] for d, x, y, b in self.stops],
                 "leads": [[d, *(float(v) for v in rest)] for d, *rest in self.leads],
+                "since": int(self.since),
                 "movers": movers}
 
     def restore(self, meta: dict[str, Any]) -> None:
@@ -131,6 +136,7 @@ class StopMemory:
         self.stops = [(str(d), float(x), float(y), None if b is None else float(b))
                       for d, x, y, b in meta.get("stops", [])]
         self.leads = [(str(d), *(float(v) for v in rest)) for d, *rest in meta.get("leads", [])]
+        self.since = int(meta.get("since", 0))
         movers = meta.get("movers")
         self._movers = None if movers is None else (
             Action.from_dict(movers[0]),
