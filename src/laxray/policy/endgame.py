@@ -535,7 +535,7 @@ def _endgame_sweep(**kwargs) -> Policy:
 def _endgame_stops(**kwargs) -> Policy:
     # endgame-sweep, with the bodies the blade's plate sweeps along planned (carry) and a push
     # stopped short read as met by the hidden target (stop_poses): docs/endgame.md,
-    # "Pushes stopped by the target, and the plate's load"
+    # "Pushes stopped by the target, and what the blade's plate carries"
     pol = Endgame(**{"sweep": True, "end_sweep": False, "end_reach": False, "carry": True,
                      "stop_poses": True, **kwargs})
     pol.name = "endgame-stops"

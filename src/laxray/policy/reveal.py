@@ -554,9 +554,13 @@ class Reveal(Policy):
             behind = self._memory.observe(obs, swept, pushed)
             self._swept = None
             self._behind = (obs, behind)
-        if self._stop_leads is not None:
-            self._stop_leads.after(body_views(obs))
         return super().feasible(obs)
+
+    def _learn(self, views: list[BodyView]) -> None:
+        """:meth:`Policy._learn`, and (with ``stop_poses``) where the last push was stopped."""
+        super()._learn(views)
+        if self._stop_leads is not None:
+            self._stop_leads.after(views)
 
     def remember(self, action: Action, views: list[BodyView]) -> None:
         """:meth:`Policy.remember`, and what the push will sweep (for the background memory)

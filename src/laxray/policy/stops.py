@@ -111,9 +111,8 @@ class StopMemory:
         for m, d in action.planned_moves:
             if abs(d) <= 0 or m not in by:
                 continue
-            cx, yf = _centre(by[m]), by[m].y_front
             for sd, sx, sy, blade in self.stops:
-                if sd != action.direction or abs(cx - sx) >= NEAR_X or abs(yf - sy) >= NEAR_Y:
+                if sd != action.direction or not _stands_at(by[m], sx, sy):
                     continue
                 if (m == action.label and blade is not None
                         and action.start[1] < blade - self.shallower):
@@ -150,6 +149,12 @@ def _centre(v: BodyView) -> float:
     return 0.5 * (v.x_min + v.x_max)
 
 
+def _stands_at(v: BodyView, cx: float, y_front: float) -> bool:
+    """Whether ``v`` is taken as the body that stopped with its seen centre at ``cx`` and its
+    nearest depth at ``y_front``, still standing there."""
+    return abs(_centre(v) - cx) < NEAR_X and abs(v.y_front - y_front) < NEAR_Y
+
+
 def _follow(views: list[BodyView], label: int, planned: float, cx: float, yf: float,
             sign: float) -> BodyView | None:
     """The body of ``views`` that the one seen at ``(cx, yf)`` has become after a push that
@@ -168,9 +173,7 @@ def standing(leads: list[tuple[str, float, float, float, float, float]],
     """The places of ``leads`` whose stopped body is still seen where it stopped (a body of
     ``views`` with its seen centre and nearest depth within :data:`NEAR_X`, :data:`NEAR_Y`
     of the stop's)."""
-    return [s for s in leads
-            if any(abs(_centre(v) - s[4]) < NEAR_X and abs(v.y_front - s[5]) < NEAR_Y
-                   for v in views)]
+    return [s for s in leads if any(_stands_at(v, s[4], s[5]) for v in views)]
 
 
 def touching_poses(poses: np.ndarray, target_size: tuple[float, ...],
