@@ -132,21 +132,27 @@ def test_last_offered_is_the_set_the_decision_chose_among():
             assert extra and {_key(a) for a in extra} <= keys
 
 
-def test_seeded_decisions_repeat_exactly():
+#: The registered policies built on Endgame; each must pass the properties every policy has.
+ENDGAMES = ["endgame", "endgame-sweep", "endgame-stops"]
+
+
+@pytest.mark.parametrize("name", ENDGAMES)
+def test_seeded_decisions_repeat_exactly(name):
     scene = generate_scene(8, 11)
-    first = search(scene, Endgame(poses=10**6, samples=4, seed=3))
-    again = search(scene, Endgame(poses=10**6, samples=4, seed=3))
+    first = search(scene, make_policy(name, poses=10**6, samples=4, seed=3))
+    again = search(scene, make_policy(name, poses=10**6, samples=4, seed=3))
     assert first.actions == again.actions and first.success == again.success
 
 
-@settings(max_examples=8, deadline=None)
-@given(st.integers(0, 100_000), st.sampled_from([4, 6, 8]))
-def test_endgame_reads_only_the_observation_and_never_covers_a_revealed_target(seed, n):
+@pytest.mark.parametrize("name", ENDGAMES)
+@settings(max_examples=6, deadline=None)
+@given(seed=st.integers(0, 100_000), n=st.sampled_from([4, 6, 8]))
+def test_endgame_reads_only_the_observation_and_never_covers_a_revealed_target(name, seed, n):
     scene = generate_scene(n, seed, max_visible=0.6)
     obs = render(scene).without_truth()
     assert obs.amodal_mask is None
     perc = ExactPerception()
-    pol = Endgame(poses=10**6, samples=4, top=4)  # the endgame at every decision
+    pol = make_policy(name, poses=10**6, samples=4, top=4)  # the endgame at every decision
     pol.reset(perc)
     a = pol.decide(obs, perc.update(obs))
     if a is not None:
@@ -180,16 +186,17 @@ def test_scores_cut_short_only_what_cannot_beat_reveals_choice():
             assert best == int(np.argmax(full))
 
 
-def test_no_feasible_push_is_none_not_an_error():
+@pytest.mark.parametrize("name", ENDGAMES)
+def test_no_feasible_push_is_none_not_an_error(name):
     # one cylinder jammed between the walls: no blade fits beside it
     s = make_scene([cyl(1, 0.0, 0.3, r=0.29, h=0.1), box(2, 0.25, 0.56, sx=0.07, sy=0.07,
                                                             h=0.07)], target_id=2)
     obs = render(s).without_truth()
     perc = ExactPerception()
-    pol = Endgame(poses=10**6)
+    pol = make_policy(name, poses=10**6)
     pol.reset(perc)
     assert pol.decide(obs, perc.update(obs)) is None
-    assert search(s, Endgame()).end == "no-action"
+    assert search(s, name).end == "no-action"
 
 
 def test_with_no_push_of_reveals_own_left_spare_offers_the_widened_ones():
