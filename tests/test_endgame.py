@@ -133,7 +133,7 @@ def test_last_offered_is_the_set_the_decision_chose_among():
 
 
 #: The registered policies built on Endgame; each must pass the properties every policy has.
-ENDGAMES = ["endgame", "endgame-sweep", "endgame-stops"]
+ENDGAMES = ["endgame", "endgame-sweep", "endgame-stops", "endgame-poses"]
 
 
 @pytest.mark.parametrize("name", ENDGAMES)

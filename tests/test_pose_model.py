@@ -20,6 +20,7 @@ from laxray.perception.belief import ExactPerception
 from laxray.policy import make_policy
 from laxray.policy.actions import body_views, predict
 from laxray.policy.pose_model import (
+    ALL_FEATURES,
     FEATURES,
     MARGIN_CAP,
     PoseModel,
@@ -55,6 +56,39 @@ def test_features_are_finite_margins_within_their_range():
     # a hidden pose lies behind what the frame shows there: some margin, somewhere
     assert mean.max() > 0.01
     assert pose_features(obs, table, poses[:0], views).shape == (0, len(FEATURES))
+
+
+def test_place_features_say_where_the_pose_stands_after_the_view_features():
+    _, obs, table, poses, views = frame()
+    x = pose_features(obs, table, poses, views, ALL_FEATURES)
+    assert x.shape == (len(poses), len(ALL_FEATURES)) and np.isfinite(x).all()
+    assert np.array_equal(x[:, :len(FEATURES)], pose_features(obs, table, poses, views))
+    at = table.poses[poses]
+    depth, side = x[:, ALL_FEATURES.index("depth")], x[:, ALL_FEATURES.index("side")]
+    assert np.allclose(depth, at[:, 1] / obs.shelf.depth) and (depth > 0).all()
+    assert np.allclose(side, np.abs(at[:, 0]) / (obs.shelf.width / 2)) and (side < 1).all()
+    assert np.allclose(x[:, ALL_FEATURES.index("depth2")], depth ** 2)
+    assert np.allclose(x[:, ALL_FEATURES.index("side2")], side ** 2)
+    # any subset, in the order asked
+    assert np.array_equal(pose_features(obs, table, poses, views, ("side", "prior")),
+                          x[:, [ALL_FEATURES.index("side"), 0]])
+    with pytest.raises(ValueError, match="unknown pose features"):
+        pose_features(obs, table, poses, views, ("prior", "height"))
+
+
+def test_shipped_place_model_reads_where_the_pose_stands_and_tells_more():
+    """On first frames of the design seed 7 (not fitted on), the model that also reads where
+    each pose stands gives the true target more probability, on the mean log, than the
+    shipped view-only model (both fitted on the same searches)."""
+    place, view = shipped_pose_model(place=True), shipped_pose_model()
+    assert place.features == ALL_FEATURES and view.features == FEATURES
+    frames_place, frames_view = [], []
+    for i in range(8):
+        scene, obs, table, poses, views = frame(6, 7000 + i)
+        m = nearest_mask(table, poses, scene.target.center)
+        frames_place.append((pose_features(obs, table, poses, views, ALL_FEATURES), m))
+        frames_view.append((pose_features(obs, table, poses, views), m))
+    assert log_gain(place, frames_place) > log_gain(view, frames_view) > 0
 
 
 def test_pixels_where_the_target_is_seen_count_as_not_hiding_it():
@@ -148,6 +182,11 @@ def test_train_pose_command_writes_a_usable_model(tmp_path: Path, capsys):
     assert np.isfinite(m.meta["held_out_log_gain"])
     assert not list(tmp_path.glob("*.part"))
     Reveal(learned_poses=True, pose_model=out).pose_model.weights  # noqa: B018
+    place = tmp_path / "pose-place.json"
+    assert main(["train-pose", "--place", "--seeds", "100", "101", "--counts", "4",
+                 "--scenes", "3", "--out", str(place), "--workers", "1", "--no-progress"]) == 0
+    m = PoseModel.load(place)
+    assert m.features == ALL_FEATURES and m.meta["spec"]["place"] is True
 
 
 @pytest.mark.parametrize("argv, fragment", [

@@ -34,6 +34,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         p, DEFAULT_OUT, DEFAULT_SEEDS, DEFAULT_COUNTS, d.conditions, d.scenes,
         "FOSS ones (a sensor model's frames are the noisy ones) (default: %(default)s)")
     p.add_argument("--l2", type=float, default=1e-3, help="weight penalty (default 0.001)")
+    p.add_argument("--place", action="store_true",
+                   help="read where on the shelf each pose stands too (its depth and side): "
+                        "the shipped pose-place.json, which endgame-poses uses")
     add_training_run_options(p)
     p.set_defaults(func=cmd_train_pose)
     return p
@@ -49,7 +52,7 @@ def cmd_train_pose(args: argparse.Namespace) -> int:
     check_l2(args.l2)
     try:
         spec = PoseSpec(tuple(args.seeds), tuple(args.counts), args.scenes,
-                        conditions=tuple(args.conditions))
+                        conditions=tuple(args.conditions), place=args.place)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     model = run_training(

@@ -19,7 +19,14 @@ import numpy as np
 
 from ..bench import scene_seed
 from ..bench.conditions import PAPER, get_condition
-from ..policy.pose_model import FEATURES, PoseModel, fit_pose_model, nearest_mask, pose_features
+from ..policy.pose_model import (
+    ALL_FEATURES,
+    FEATURES,
+    PoseModel,
+    fit_pose_model,
+    nearest_mask,
+    pose_features,
+)
 from ..policy.reveal import Reveal
 from ..robot.sensor import sensor_model
 from ..search import search
@@ -55,6 +62,9 @@ class PoseSpec:
     conditions : tuple of str
         Named FOSS conditions whose scenes are searched (with a condition's sensor model,
         the frames are the noisy ones a robot would see).
+    place : bool
+        Fit on :data:`~laxray.policy.pose_model.ALL_FEATURES`, where on the shelf each pose
+        stands too (False: :data:`~laxray.policy.pose_model.FEATURES`).
     """
 
     seeds: tuple[int, ...] = DEFAULT_SEEDS
@@ -63,6 +73,12 @@ class PoseSpec:
     max_steps: int = 10
     success: float = 0.9
     conditions: tuple[str, ...] = (PAPER,)
+    place: bool = False
+
+    @property
+    def features(self) -> tuple[str, ...]:
+        """The pose features the frames hold."""
+        return ALL_FEATURES if self.place else FEATURES
 
     def __post_init__(self) -> None:
         check_scenes(self.seeds, self.counts, self.conditions, noise=True)
@@ -77,15 +93,17 @@ class _Recorder(Reveal):
     """``reveal`` as it is, keeping each decision's training frame (the target never moves in
     FOSS, so its true centre is known once)."""
 
-    def __init__(self, center: tuple[float, float]) -> None:
+    def __init__(self, center: tuple[float, float],
+                 features: tuple[str, ...] = FEATURES) -> None:
         super().__init__()
         self.center = center
+        self.features = features
         self.frames: list[tuple[np.ndarray, np.ndarray]] = []
 
     def choose(self, obs, belief, actions, views):  # noqa: D102 (Reveal.choose)
         table, poses = self.surviving(obs)
         if len(poses):
-            self.frames.append((pose_features(obs, table, poses, views),
+            self.frames.append((pose_features(obs, table, poses, views, self.features),
                                 nearest_mask(table, poses, self.center)))
         return super().choose(obs, belief, actions, views)
 
@@ -103,7 +121,7 @@ def frames_of_scene(job: tuple[str, int, int, int], spec: PoseSpec,
     cond = get_condition(condition)
     s = scene_seed(seed, count, index)
     scene = cond.scene(count, s)
-    policy = _Recorder(scene.target.center)
+    policy = _Recorder(scene.target.center, spec.features)
     noise = sensor_model(cond.noise) if cond.noise else None
     search(scene, policy, "exact", spec.max_steps, spec.success, noise=noise, noise_seed=s,
            world_seed=s)
@@ -144,7 +162,7 @@ def log_gain(model: PoseModel, frames: list[tuple[np.ndarray, np.ndarray]]) -> f
 
 
 def held_out_gain(frames: list[tuple[np.ndarray, np.ndarray]], seeds: np.ndarray,
-                  l2: float = 1e-3) -> float:
+                  l2: float = 1e-3, features: tuple[str, ...] = FEATURES) -> float:
     """:func:`log_gain` of models fitted without each root seed, on that seed's frames
     (pooled over the frames; ``nan`` with a single seed)."""
     seeds = np.asarray(seeds)
@@ -154,7 +172,7 @@ def held_out_gain(frames: list[tuple[np.ndarray, np.ndarray]], seeds: np.ndarray
     for s in np.unique(seeds):
         train = [f for f, k in zip(frames, seeds, strict=True) if k != s]
         test = [f for f, k in zip(frames, seeds, strict=True) if k == s]
-        g = log_gain(fit_pose_model(train, l2), test)
+        g = log_gain(fit_pose_model(train, l2, features=features), test)
         total += g * len(test)
         n += len(test)
     return total / n
@@ -171,12 +189,12 @@ def train_pose(spec: PoseSpec, workers: int = 1, l2: float = 1e-3,
     frames, seeds = pose_data(spec, workers, progress)
     if not frames:
         raise ValueError("the searches gave no frame with a pose at the true target")
-    model = fit_pose_model(frames, l2)
+    model = fit_pose_model(frames, l2, features=spec.features)
     meta = {"spec": asdict(spec), "frames": len(frames),
             "poses": int(sum(len(x) for x, _ in frames)), "l2": l2,
             "log_gain": log_gain(model, frames),
-            "held_out_log_gain": held_out_gain(frames, seeds, l2),
-            "features": list(FEATURES)}
+            "held_out_log_gain": held_out_gain(frames, seeds, l2, spec.features),
+            "features": list(spec.features)}
     if command is not None:
         meta["command"] = command
-    return PoseModel(model.mean, model.scale, model.weights, FEATURES, meta)
+    return PoseModel(model.mean, model.scale, model.weights, spec.features, meta)

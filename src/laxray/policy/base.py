@@ -181,8 +181,7 @@ DEFAULT_POLICY = "endgame"
 def make_policy(name: str | Policy, **kwargs: Any) -> Policy:
     """A policy by name: ``uniform``, ``dar``, ``der-<n>`` (the paper's ``der-1``, ``der-2``,
     ``der-3``), ``reveal``, ``reveal-<n>``, ``foresight``, ``endgame``, ``endgame-sweep``,
-    ``posterior``, or
-    ``default``
+    ``endgame-stops``, ``endgame-poses``, ``posterior``, or ``default``
     (:data:`DEFAULT_POLICY`)."""
     if isinstance(name, Policy):
         return name

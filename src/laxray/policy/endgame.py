@@ -56,6 +56,7 @@ from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
 from .hypotheses import StepSeeded, decision_scenes, fitted_poses, model_blade
+from .pose_model import SHIPPED_POSE_PLACE
 from .reveal import Reveal, _moved
 from .risk import RiskModel, shipped_risk_model
 
@@ -539,6 +540,19 @@ def _endgame_stops(**kwargs) -> Policy:
     pol = Endgame(**{"sweep": True, "end_sweep": False, "end_reach": False, "carry": True,
                      "stop_poses": True, **kwargs})
     pol.name = "endgame-stops"
+    return pol
+
+
+@register("endgame-poses")
+def _endgame_poses(**kwargs) -> Policy:
+    # endgame-stops with learned pose weights (learned_poses; the model that also reads where
+    # each pose stands, weights/pose-place.json) in its values and imagined scenes, ranked
+    # with the sweep's risk model on unweighted features (weighted_risk off): docs/endgame.md,
+    # "Learned pose weights on endgame-stops"
+    pol = Endgame(**{"sweep": True, "end_sweep": False, "end_reach": False, "carry": True,
+                     "stop_poses": True, "learned_poses": True, "weighted_risk": False,
+                     "pose_model": SHIPPED_POSE_PLACE, **kwargs})
+    pol.name = "endgame-poses"
     return pol
 
 

@@ -18,6 +18,14 @@ conditional logit over the surviving poses of one frame,
 * ``margin_near``: ``margin_mean`` clipped at :data:`NEAR`, so that the weight can fall
   faster for the poses close behind a surface than it rises for the deep ones.
 
+A model may also read :data:`PLACE_FEATURES`, where on the shelf the pose stands: ``depth``
+(its centre's distance from the open front over the shelf's depth) and ``side`` (its
+centre's distance from the middle over the half width), each with its square. They learn
+where the scenes a model is fitted on put their targets, given that the view hides them: a
+target the front bodies hide is rarer than one deep behind them, but a layout that hides a
+target near the front is rarer still, so among the poses a view hides, those are likelier
+than their share. ``weights/pose-place.json`` is fitted with them.
+
 The features read the observation only (its depth, its target mask, its segmented bodies, the
 target's known size). The model is fitted by :func:`fit_pose_model` on FOSS searches whose
 true target pose is known (:mod:`laxray.learn.pose`, ``laxray train-pose``); the shipped
@@ -41,8 +49,12 @@ from .actions import BodyView
 from .model_files import check_features, read_json, write_json
 from .pose_prior import pose_weights
 
-#: What :func:`pose_features` computes for each pose, in column order.
+#: What :func:`pose_features` computes for each pose by default, in column order.
 FEATURES = ("prior", "margin_mean", "margin_min", "margin_near")
+#: Where on the shelf the pose stands (a model fitted with them reads them after FEATURES).
+PLACE_FEATURES = ("depth", "depth2", "side", "side2")
+#: Every feature a model may read, in column order.
+ALL_FEATURES = FEATURES + PLACE_FEATURES
 #: Metres at which a pixel's margin is clipped.
 MARGIN_CAP = 0.1
 #: Metres at which ``margin_near`` is clipped.
@@ -80,8 +92,8 @@ def _margins(index, depth, start, poses, observed, seen, cap):
 
 
 def pose_features(obs: Observation, table: PoseTable, poses: np.ndarray,
-                  views: list[BodyView]) -> np.ndarray:
-    """The :data:`FEATURES` of each surviving pose.
+                  views: list[BodyView], features: tuple[str, ...] = FEATURES) -> np.ndarray:
+    """The ``features`` (default :data:`FEATURES`) of each surviving pose.
 
     Parameters
     ----------
@@ -93,27 +105,40 @@ def pose_features(obs: Observation, table: PoseTable, poses: np.ndarray,
         Indices into ``table`` of the surviving poses.
     views : list of BodyView
         The segmented bodies of ``obs``.
+    features : tuple of str
+        Names from :data:`ALL_FEATURES`, in the column order wanted.
 
     Returns
     -------
     numpy.ndarray
-        ``(len(poses), len(FEATURES))``.
+        ``(len(poses), len(features))``.
     """
+    unknown = [f for f in features if f not in ALL_FEATURES]
+    if unknown:
+        raise ValueError(f"unknown pose features {unknown} (known: {list(ALL_FEATURES)})")
     poses = np.asarray(poses, dtype=np.int64)
     if len(poses) == 0:
-        return np.zeros((0, len(FEATURES)))
+        return np.zeros((0, len(features)))
     prior = np.log(pose_weights(table.poses[poses], obs.target_size, views))
     seen = (np.zeros(0, dtype=np.bool_) if obs.target_mask is None
             else np.ascontiguousarray(obs.target_mask, dtype=np.bool_).ravel())
     observed = np.ascontiguousarray(obs.depth, dtype=np.float64).ravel()
     mean, least = _margins(table.index, table.depth.astype(np.float64), table.start, poses,
                            observed, seen, MARGIN_CAP)
-    return np.stack([prior, mean, least, np.minimum(mean, NEAR)], axis=1)
+    cols = {"prior": prior, "margin_mean": mean, "margin_min": least,
+            "margin_near": np.minimum(mean, NEAR)}
+    if any(f in PLACE_FEATURES for f in features):
+        at = table.poses[poses]
+        depth = at[:, 1] / obs.shelf.depth
+        side = np.abs(at[:, 0]) / (obs.shelf.width / 2)
+        cols.update(depth=depth, depth2=depth * depth, side=side, side2=side * side)
+    return np.stack([cols[f] for f in features], axis=1)
 
 
 @dataclass(frozen=True, eq=False)
 class PoseModel:
-    """A conditional logit over one frame's surviving poses, on :data:`FEATURES`.
+    """A conditional logit over one frame's surviving poses, on :data:`FEATURES` (and, if
+    fitted so, :data:`PLACE_FEATURES`).
 
     Parameters
     ----------
@@ -122,7 +147,7 @@ class PoseModel:
     weights : numpy.ndarray
         Weight of each standardised feature.
     features : tuple of str
-        The feature names, :data:`FEATURES` for this version.
+        The feature names: :data:`FEATURES`, or :data:`ALL_FEATURES`.
     meta : dict
         How the model was made.
     """
@@ -157,7 +182,7 @@ class PoseModel:
         """Relative weight (the largest 1) of each surviving pose of ``obs``."""
         if len(poses) == 0:
             return np.zeros(0)
-        return self.relative_weights(pose_features(obs, table, poses, views))
+        return self.relative_weights(pose_features(obs, table, poses, views, self.features))
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form."""
@@ -189,34 +214,41 @@ class PoseModel:
             No such file; not a pose model, or one of another feature list.
         """
         model = cls.from_dict(read_json(path, "pose model"))
-        check_features(model.features, FEATURES, "pose model", path)
+        check_features(model.features, ALL_FEATURES if len(model.features) > len(FEATURES)
+                       else FEATURES, "pose model", path)
         return model
 
 
 #: The shipped model (made by ``laxray train-pose`` with its defaults).
 SHIPPED_POSE = Path(__file__).with_name("weights") / "pose.json"
+#: The shipped model that also reads where the pose stands (``laxray train-pose --place``).
+SHIPPED_POSE_PLACE = Path(__file__).with_name("weights") / "pose-place.json"
 
 
-@lru_cache(maxsize=1)
-def shipped_pose_model() -> PoseModel:
-    """The model shipped with the package."""
-    return PoseModel.load(SHIPPED_POSE)
+@lru_cache(maxsize=2)
+def shipped_pose_model(place: bool = False) -> PoseModel:
+    """The model shipped with the package (``place``: the one that also reads
+    :data:`PLACE_FEATURES`)."""
+    return PoseModel.load(SHIPPED_POSE_PLACE if place else SHIPPED_POSE)
 
 
 def fit_pose_model(frames: list[tuple[np.ndarray, np.ndarray]], l2: float = 1e-3,
-                   meta: dict[str, Any] | None = None) -> PoseModel:
+                   meta: dict[str, Any] | None = None,
+                   features: tuple[str, ...] = FEATURES) -> PoseModel:
     """Fit a :class:`PoseModel` by maximum likelihood (L-BFGS, scipy).
 
     Parameters
     ----------
     frames : list of (numpy.ndarray, numpy.ndarray)
-        Per frame, the ``(k, len(FEATURES))`` features of its surviving poses and a ``(k,)``
+        Per frame, the ``(k, len(features))`` features of its surviving poses and a ``(k,)``
         bool mask of the poses that stand at the true target (the grid poses nearest it).
         The likelihood of a frame is the model's probability of its masked poses.
     l2 : float
         Penalty ``l2 / 2 * |w|^2`` on the weights, against the mean log-likelihood per frame.
     meta : dict, optional
         Stored with the model.
+    features : tuple of str
+        The names of the columns (:data:`FEATURES`, or :data:`ALL_FEATURES`).
     """
     from scipy.optimize import minimize
 
@@ -225,8 +257,8 @@ def fit_pose_model(frames: list[tuple[np.ndarray, np.ndarray]], l2: float = 1e-3
     if not frames:
         raise ValueError("need frames with at least one pose at the true target")
     allx = np.concatenate([x for x, _ in frames])
-    if allx.shape[1] != len(FEATURES):
-        raise ValueError(f"need rows of {len(FEATURES)} features, got {allx.shape[1]}")
+    if allx.shape[1] != len(features):
+        raise ValueError(f"need rows of {len(features)} features, got {allx.shape[1]}")
     mean, scale = allx.mean(0), allx.std(0)
     scale = np.where(scale > 1e-9, scale, 1.0)
     zs = [((x - mean) / scale, m) for x, m in frames]
@@ -244,8 +276,8 @@ def fit_pose_model(frames: list[tuple[np.ndarray, np.ndarray]], l2: float = 1e-3
             g = g - (q @ z - p @ z) / len(zs)
         return f, g
 
-    res = minimize(loss, np.zeros(len(FEATURES)), jac=True, method="L-BFGS-B")
-    return PoseModel(mean, scale, res.x, FEATURES, dict(meta or {}))
+    res = minimize(loss, np.zeros(len(features)), jac=True, method="L-BFGS-B")
+    return PoseModel(mean, scale, res.x, tuple(features), dict(meta or {}))
 
 
 def nearest_mask(table: PoseTable, poses: np.ndarray, center: tuple[float, float],
