@@ -214,7 +214,7 @@ def test_the_default_is_the_same_policy_everywhere(tmp_path, capsys):
     from laxray.policy import available
     from laxray.policy.base import DEFAULT_POLICY
 
-    assert DEFAULT_POLICY == "endgame"
+    assert DEFAULT_POLICY == "endgame-poses"
     assert make_policy("default").name == DEFAULT_POLICY and "default" in available()
     assert "reveal" in DEFAULT_POLICIES and DEFAULT_POLICY in DEFAULT_POLICIES
     out = tmp_path / "b"

@@ -27,8 +27,8 @@ from .store import ResultStore, episode_key
 
 PAPER_POLICIES = ("uniform", "dar", "der-1", "der-2", "der-3")
 #: What ``laxray benchmark`` runs by default: the paper's five, REVEAL, the best policy here
-#: (``endgame``, :data:`laxray.policy.base.DEFAULT_POLICY`), and the oracle.
-DEFAULT_POLICIES = (*PAPER_POLICIES, "reveal", "endgame", "oracle")
+#: (``endgame-poses``, :data:`laxray.policy.base.DEFAULT_POLICY`), and the oracle.
+DEFAULT_POLICIES = (*PAPER_POLICIES, "reveal", "endgame-poses", "oracle")
 PAPER_COUNTS = (2, 4, 6, 8)
 PAPER_SCENES = 200
 QUICK_SCENES = 25
@@ -239,7 +239,7 @@ def warm_kernels() -> None:
     from ..sim.planner import plan
 
     scene = generate_scene(4, 0)
-    search(scene, "endgame", max_steps=1)
+    search(scene, "default", max_steps=1)
     plan(scene, budget=200)
 
 

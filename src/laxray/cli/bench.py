@@ -70,7 +70,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--policies", type=bench_policy_arg, nargs="+",
                    default=list(DEFAULT_POLICIES), metavar="NAME",
                    help="policies to compare (default: the paper's uniform dar der-1 der-2 "
-                        "der-3, then reveal, endgame, the best policy here (also called "
+                        "der-3, then reveal, endgame-poses, the best policy here (also called "
                         "default), and oracle, the reference planner that sees the true scene)")
     p.add_argument("--seed", type=seed_arg, default=0, help="root seed of the scenes (default 0)")
     add_perception_options(p)

@@ -42,8 +42,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                     "print it.")
     p.add_argument("--policies", type=bench_policy_arg, nargs="+",
                    default=list(DEFAULT_POLICIES), metavar="NAME",
-                   help="policies (default: uniform dar der-1 der-2 der-3 reveal endgame "
-                        "oracle)")
+                   help=f"policies (default: {' '.join(DEFAULT_POLICIES)})")
     p.add_argument("--conditions", type=condition_arg, nargs="+",
                    default=list(SUITE_CONDITIONS), metavar="NAME",
                    help=f"conditions (known: {', '.join(CONDITIONS)}; default: all but "

@@ -175,7 +175,7 @@ def available() -> list[str]:
 
 
 #: The policy ``"default"`` names: the best this toolkit has (see docs/results.md).
-DEFAULT_POLICY = "endgame"
+DEFAULT_POLICY = "endgame-poses"
 
 
 def make_policy(name: str | Policy, **kwargs: Any) -> Policy:
