@@ -56,7 +56,7 @@ from ..sim.planner import plan
 from .actions import Action, BladeSpec, BodyView
 from .base import Policy, register
 from .hypotheses import StepSeeded, decision_scenes, fitted_poses, model_blade
-from .pose_model import SHIPPED_POSE_PLACE
+from .pose_model import shipped_pose_model
 from .reveal import Reveal, _moved
 from .risk import RiskModel, shipped_risk_model
 
@@ -523,45 +523,48 @@ def _endgame(**kwargs) -> Policy:
     return Endgame(**kwargs)
 
 
+#: The settings of ``endgame-sweep``: the rows pushed all the way too, with their risk model
+#: (docs/endgame.md, "Tried on 2026-12-22 (3)").
+SWEEP_SETTINGS = {"sweep": True, "end_sweep": False, "end_reach": False}
+#: ``endgame-stops``: those, with the bodies the blade's plate sweeps along planned (carry)
+#: and a push stopped short read as met by the hidden target (stop_poses): docs/endgame.md,
+#: "Pushes stopped by the target, and what the blade's plate carries".
+STOPS_SETTINGS = {**SWEEP_SETTINGS, "carry": True, "stop_poses": True}
+
+
+def _named(name: str, settings: dict, kwargs: dict) -> Policy:
+    """An Endgame with ``settings`` (``kwargs`` over them), registered as ``name``."""
+    pol = Endgame(**{**settings, **kwargs})
+    pol.name = name
+    return pol
+
+
 @register("endgame-sweep")
 def _endgame_sweep(**kwargs) -> Policy:
-    # the rows pushed all the way too, with their risk model (docs/endgame.md, "Tried on
-    # 2026-12-22 (3)"): fewer pushes, fewer targets on Table I's scenes; not the default
-    pol = Endgame(**{"sweep": True, "end_sweep": False, "end_reach": False, **kwargs})
-    pol.name = "endgame-sweep"
-    return pol
+    # fewer pushes, fewer targets on Table I's scenes; not the default
+    return _named("endgame-sweep", SWEEP_SETTINGS, kwargs)
 
 
 @register("endgame-stops")
 def _endgame_stops(**kwargs) -> Policy:
-    # endgame-sweep, with the bodies the blade's plate sweeps along planned (carry) and a push
-    # stopped short read as met by the hidden target (stop_poses): docs/endgame.md,
-    # "Pushes stopped by the target, and what the blade's plate carries"
-    pol = Endgame(**{"sweep": True, "end_sweep": False, "end_reach": False, "carry": True,
-                     "stop_poses": True, **kwargs})
-    pol.name = "endgame-stops"
-    return pol
+    return _named("endgame-stops", STOPS_SETTINGS, kwargs)
 
 
 @register("endgame-poses")
 def _endgame_poses(**kwargs) -> Policy:
     # endgame-stops with learned pose weights (learned_poses; the model that also reads where
-    # each pose stands, weights/pose-place.json) in its values and imagined scenes, ranked
-    # with the sweep's risk model on unweighted features (weighted_risk off): docs/endgame.md,
-    # "Learned pose weights on endgame-stops"
-    pol = Endgame(**{"sweep": True, "end_sweep": False, "end_reach": False, "carry": True,
-                     "stop_poses": True, "learned_poses": True, "weighted_risk": False,
-                     "pose_model": SHIPPED_POSE_PLACE, **kwargs})
-    pol.name = "endgame-poses"
-    return pol
+    # each pose stands, weights/pose-place.json, loaded once per process) in its values and
+    # imagined scenes, ranked with the sweep's risk model on unweighted features
+    # (weighted_risk off): docs/endgame.md, "Learned pose weights on endgame-stops"
+    return _named("endgame-poses", {**STOPS_SETTINGS, "learned_poses": True,
+                                    "weighted_risk": False,
+                                    "pose_model": shipped_pose_model(place=True)}, kwargs)
 
 
 @register("posterior")
 def _posterior(**kwargs) -> Policy:
     # measured (docs/posterior.md) as endgame was before its default took ``solid``,
     # ``spare`` and the partly seen target's options
-    pol = Endgame(**{"learned_poses": True, "solid": False, "spare": False,
-                     "end_shortest": None, "end_wall_gap": None, "fit": False, "gain": False,
-                     "end_sweep": False, "end_reach": False, **kwargs})
-    pol.name = "posterior"
-    return pol
+    return _named("posterior", {"learned_poses": True, "solid": False, "spare": False,
+                                "end_shortest": None, "end_wall_gap": None, "fit": False,
+                                "gain": False, "end_sweep": False, "end_reach": False}, kwargs)
